@@ -1,0 +1,116 @@
+"""Classical route following: pure-pursuit steering and PID speed control.
+
+This is the driver of ``mjdrive rollout`` and, discretised, the sub-optimal
+guide policy pi_sub of seed 000's driving reward (eq. 5). It reads only the
+route geometry and the car's pose and speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mjdrive.roads import Route, wrap_angle
+from mjdrive.vehicle import CarParams, Controls
+
+
+@dataclass(frozen=True)
+class FollowerConfig:
+    """Route follower tuning (SI units)."""
+
+    cruise_speed: float = 8.33        # m/s (30 km/h: seed 003's town speed)
+    max_lateral_accel: float = 2.0    # m/s^2 allowed in curves; sets turn speeds
+    max_decel: float = 2.0            # m/s^2 planned braking before curves
+    lookahead_min: float = 4.0        # m
+    lookahead_time: float = 0.6       # s; lookahead = max(min, time * speed)
+    speed_kp: float = 0.4             # throttle or brake per m/s of speed error
+    speed_ki: float = 0.1             # per m of integrated error
+    integral_limit: float = 5.0       # m, anti-windup bound of the integral
+
+    def validate(self) -> None:
+        for name in ("cruise_speed", "max_lateral_accel", "max_decel", "lookahead_min", "lookahead_time"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"FollowerConfig.{name} must be a finite number > 0, got {value}")
+
+
+def speed_profile(route: Route, config: FollowerConfig, spacing: float = 1.0):
+    """Target speed along the route: (s (K,), v (K,)) in m and m/s.
+
+    Capped by the cruise speed and by ``max_lateral_accel`` on curves
+    (v^2 |k| <= a), then lowered so that every curve can be reached braking
+    at ``max_decel`` at most.
+    """
+    s = np.arange(0.0, route.length + spacing, spacing)
+    k = np.abs(route.path.curvature(s))
+    v = np.minimum(config.cruise_speed, np.sqrt(config.max_lateral_accel / np.maximum(k, 1e-9)))
+    for i in range(len(v) - 2, -1, -1):  # backward pass: reachable by braking
+        v[i] = min(v[i], np.sqrt(v[i + 1] ** 2 + 2.0 * config.max_decel * spacing))
+    return s, v
+
+
+class PurePursuit:
+    """Pure-pursuit steering about the rear axle (Coulter, CMU-RI-TR-92-01, 1992)."""
+
+    def __init__(self, route: Route, car: CarParams, config: FollowerConfig):
+        self.route, self.car, self.config = route, car, config
+
+    def steer(self, pose: np.ndarray, speed: float, s: float) -> float:
+        """CARLA steer in [-1, 1] (negative = left) for pose [x, y, yaw] at progress ``s`` (m)."""
+        wheelbase = self.car.wheelbase
+        x, y, yaw = pose
+        rear = np.array([x, y]) - 0.5 * wheelbase * np.array([np.cos(yaw), np.sin(yaw)])
+        lookahead = max(self.config.lookahead_min, self.config.lookahead_time * abs(speed))
+        goal = self.route.path.position(np.array([s - 0.5 * wheelbase + lookahead]))[0]
+        to_goal = goal - rear
+        alpha = wrap_angle(np.arctan2(to_goal[1], to_goal[0]) - yaw)
+        delta = np.arctan2(2.0 * wheelbase * np.sin(alpha), max(np.hypot(*to_goal), 1e-6))
+        return float(np.clip(-delta / self.car.max_steer, -1.0, 1.0))
+
+
+class SpeedPID:
+    """PI speed control mapped onto throttle and brake (never both)."""
+
+    def __init__(self, config: FollowerConfig):
+        self.config = config
+        self.integral = 0.0
+
+    def reset(self) -> None:
+        self.integral = 0.0
+
+    def pedals(self, target: float, speed: float, dt: float) -> tuple[float, float]:
+        """(throttle, brake), each in [0, 1], to bring ``speed`` to ``target`` (m/s)."""
+        error = target - speed
+        limit = self.config.integral_limit
+        self.integral = float(np.clip(self.integral + error * dt, -limit, limit))
+        u = self.config.speed_kp * error + self.config.speed_ki * self.integral
+        if target < 0.05 and speed < 0.3:
+            return 0.0, 1.0  # hold still at a stop
+        return float(np.clip(u, 0.0, 1.0)), float(np.clip(-u, 0.0, 1.0))
+
+
+class RouteFollower:
+    """Drives a route: the profile's target speed, pure-pursuit steering.
+
+    Stops at the end of the route (target speed falls to 0 over the last metres).
+    """
+
+    def __init__(self, route: Route, car: CarParams, config: FollowerConfig | None = None):
+        self.config = config or FollowerConfig()
+        self.config.validate()
+        self.route = route
+        self._s, self._v = speed_profile(route, self.config)
+        stop = np.sqrt(2.0 * self.config.max_decel * np.maximum(route.length - self._s, 0.0))
+        self._v = np.minimum(self._v, stop)
+        self.steering = PurePursuit(route, car, self.config)
+        self.speed = SpeedPID(self.config)
+
+    def target_speed(self, s: float) -> float:
+        """Planned speed (m/s) at progress ``s`` (m)."""
+        return float(np.interp(s, self._s, self._v))
+
+    def __call__(self, pose: np.ndarray, speed: float, s: float, dt: float) -> Controls:
+        """Controls for the current pose [x, y, yaw], speed (m/s), progress (m) and period (s)."""
+        throttle, brake = self.speed.pedals(self.target_speed(s), speed, dt)
+        return Controls(throttle=throttle, steer=self.steering.steer(pose, speed, s), brake=brake)

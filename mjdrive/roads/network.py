@@ -1,0 +1,178 @@
+"""Lanes, routes and the road network, with vectorised Frenet queries.
+
+A :class:`RoadNetwork` holds lanes (centre-line paths with a width, driven in
+the direction of the path), which lane follows which, named routes (lane
+sequences), and the :class:`Layout` that the scene builder draws. It knows
+nothing of MuJoCo.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mjdrive.roads.geometry import Path, wrap_angle
+from mjdrive.roads.shapes import Disc, Rect, Shape, Strip, inside_any
+
+
+@dataclass(frozen=True)
+class Lane:
+    """One lane: its centre line (driven from s = 0 to s = length) and width (m)."""
+
+    id: int
+    name: str
+    path: Path
+    width: float
+
+    @property
+    def length(self) -> float:
+        return self.path.length
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Everything drawn on the ground, as plain shapes.
+
+    Attributes:
+        road: the drivable surface (strips and rectangles).
+        raised: sidewalk platforms, raised by ``curb_height`` (m); they are
+            the curbs, and they cut their footprint out of ``road``.
+        solid_lines, dashed_lines: lane markings, as strips of marking width.
+        crosswalks: crosswalk areas (each drawn as zebra stripes across it).
+        lots: building lots inside blocks (rectangles).
+        roadside: verges beside the road where scenery (trees, poles) may stand.
+        dash: (painted length, gap) of dashed lines (m).
+        extent: (xmin, ymin, xmax, ymax) of the whole map (m).
+    """
+
+    road: tuple[Shape, ...]
+    raised: tuple[Rect | Disc, ...] = ()
+    solid_lines: tuple[Strip, ...] = ()
+    dashed_lines: tuple[Strip, ...] = ()
+    crosswalks: tuple[Rect, ...] = ()
+    lots: tuple[Rect, ...] = ()
+    roadside: tuple[Strip, ...] = ()
+    dash: tuple[float, float] = (3.0, 9.0)
+    extent: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    curb_height: float = 0.15
+    sidewalk_width: float = 3.0
+
+    def on_road(self, xy) -> np.ndarray:
+        """Whether each point (N, 2) is on the drivable surface; (N,) bool."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        return inside_any(list(self.road), xy) & ~inside_any(list(self.raised), xy)
+
+
+@dataclass(frozen=True)
+class Frenet:
+    """Route-relative state of N poses; every field has shape (N,).
+
+    Attributes:
+        s: progress along the route (m).
+        d: signed lateral offset from the lane centre (m, left positive);
+            seed 000 eq. 3.
+        phi: heading error, pose yaw minus lane heading (rad, wrapped to
+            [-pi, pi), positive when the car points left of the lane).
+        lane_id: id of the route lane at ``s``.
+        on_road: whether the pose's position is on the drivable surface.
+    """
+
+    s: np.ndarray
+    d: np.ndarray
+    phi: np.ndarray
+    lane_id: np.ndarray
+    on_road: np.ndarray
+
+
+class Route:
+    """A sequence of connected lanes, driven as one path."""
+
+    def __init__(self, name: str, lanes: list[Lane]):
+        if not lanes:
+            raise ValueError(f"route {name!r} needs at least one lane")
+        self.name = name
+        self.lanes = tuple(lanes)
+        self.path = Path.concatenate([lane.path for lane in lanes])
+        self.lane_start = np.concatenate([[0.0], np.cumsum([l.length for l in lanes])[:-1]])
+        self.lane_ids = np.array([lane.id for lane in lanes])
+        self.length = self.path.length
+
+    def __repr__(self) -> str:
+        return f"Route({self.name!r}, {len(self.lanes)} lanes, {self.length:.1f} m)"
+
+    def lane_at(self, s) -> np.ndarray:
+        """Id of the lane containing arc length ``s`` (shape (N,))."""
+        index = np.searchsorted(self.lane_start, np.asarray(s, dtype=float), side="right") - 1
+        return self.lane_ids[np.clip(index, 0, len(self.lanes) - 1)]
+
+    def waypoints(self, spacing: float = 2.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Waypoints every ``spacing`` m: s (K,), xy (K, 2), heading (K,)."""
+        s, xy = self.path.sample(spacing)
+        return s, xy, self.path.heading(s)
+
+    def start_pose(self, s: float = 0.0) -> np.ndarray:
+        """Pose [x, y, yaw] on the lane centre at arc length ``s``."""
+        xy = self.path.position(np.array([s]))[0]
+        return np.array([xy[0], xy[1], float(self.path.heading(np.array([s]))[0])])
+
+
+@dataclass
+class RoadNetwork:
+    """Lanes, their connections, named routes and the drawn layout."""
+
+    name: str
+    lanes: list[Lane]
+    successors: dict[int, list[int]]
+    layout: Layout
+    routes: list[Route] = field(default_factory=list)
+
+    def lane(self, lane_id: int) -> Lane:
+        return self.lanes[lane_id]
+
+    def route(self, index: int) -> Route:
+        """Route by index; raises IndexError naming the valid range."""
+        if not isinstance(index, (int, np.integer)) or not 0 <= index < len(self.routes):
+            raise IndexError(
+                f"route must be an integer in [0, {len(self.routes) - 1}] for the "
+                f"{self.name} scene, got {index!r}"
+            )
+        return self.routes[index]
+
+    def frenet(self, route: Route, poses, s_hint=None, window: float = 30.0) -> Frenet:
+        """Route-relative state of poses [x, y, yaw] (shape (N, 3)).
+
+        ``s_hint`` (scalar or (N,)) restricts the projection to within
+        ``window`` m of the last known progress, so routes that cross
+        themselves stay unambiguous.
+        """
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        xy = poses[:, :2]
+        if s_hint is None:
+            s, d, _ = route.path.project(xy)
+        else:
+            hint = np.broadcast_to(np.asarray(s_hint, dtype=float), (len(poses),))
+            s, d, _ = route.path.project(xy, hint - window, hint + window)
+        phi = wrap_angle(poses[:, 2] - route.path.heading(s))
+        return Frenet(s, d, phi, route.lane_at(s), self.layout.on_road(xy))
+
+    def locate(self, poses) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest lane to each pose [x, y, yaw] (N, 3) going the pose's way.
+
+        Returns ``(lane_id, s, d)`` each (N,): the lane whose band holds the
+        point with the smallest |d| among lanes whose heading is within 90 deg
+        of the pose's yaw; lane_id is -1 where no lane holds the point.
+        """
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        best_id = np.full(len(poses), -1)
+        best_s = np.zeros(len(poses))
+        best_d = np.full(len(poses), np.inf)
+        for lane in self.lanes:
+            s, d, dist = lane.path.project(poses[:, :2])
+            aligned = np.abs(wrap_angle(poses[:, 2] - lane.path.heading(s))) < 0.5 * np.pi
+            inside = np.isclose(dist, np.abs(d), atol=1e-6) & (np.abs(d) <= 0.5 * lane.width)
+            better = aligned & inside & (np.abs(d) < np.abs(best_d))
+            best_id = np.where(better, lane.id, best_id)
+            best_s = np.where(better, s, best_s)
+            best_d = np.where(better, d, best_d)
+        return best_id, best_s, np.where(best_id >= 0, best_d, np.nan)

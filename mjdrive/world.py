@@ -1,0 +1,132 @@
+"""One simulated world: a compiled scene, its data, the ego car and its route.
+
+A world is built once (scene composition and compilation) and then reset by
+writing state, never recompiled. It steps the physics at the car's timestep
+and takes one :class:`~mjdrive.vehicle.Controls` per control period.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from mjdrive.roads import Frenet, RoadNetwork, Route, make_network
+from mjdrive.scene import EGO_PREFIX, SceneConfig, add_mocap_car, build_scene
+from mjdrive.semantics import SemanticClass, geom_classes
+from mjdrive.vehicle import Car, Controls
+
+DEFAULT_CONTROL_PERIOD = 0.05  # s: 20 Hz, CARLA's usual fixed_delta_seconds
+
+# Contacts with these classes are driving, not collisions.
+_NOT_OBSTACLES = (SemanticClass.TERRAIN, SemanticClass.ROAD, SemanticClass.LANE_MARKING)
+
+
+class World:
+    """A scene with the ego car, stepped at a fixed control period.
+
+    Args:
+        scene: 'town' or 'highway', or a prebuilt :class:`RoadNetwork`.
+        control_period: seconds of simulated time per :meth:`step` (a whole
+            number of physics steps).
+        mocap_cars: number of kinematic cars to add (moved by writing
+            ``data.mocap_pos``/``mocap_quat``, see :meth:`set_mocap_poses`).
+        scene_config: scenery choices (seeded buildings and trees).
+    """
+
+    def __init__(self, scene: str | RoadNetwork = "town", *,
+                 control_period: float = DEFAULT_CONTROL_PERIOD, mocap_cars: int = 0,
+                 scene_config: SceneConfig | None = None):
+        self.network = make_network(scene) if isinstance(scene, str) else scene
+        spec = build_scene(self.network, scene_config)
+        for i in range(mocap_cars):
+            add_mocap_car(spec, f"traffic/{i}")
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.car = Car(self.model, EGO_PREFIX)
+        self.n_substeps = _substeps(control_period, self.model.opt.timestep)
+        self.control_period = self.n_substeps * self.model.opt.timestep
+        self.geom_class = geom_classes(self.model)
+        self._ego_solid_geoms = self._solid_geoms_of(self.car.chassis_id)
+        self._mocap_ids = np.array([self.model.body(f"traffic/{i}/chassis").mocapid[0]
+                                    for i in range(mocap_cars)], dtype=int)
+        self.route: Route = self.network.route(0)
+        self._progress = 0.0
+
+    def _solid_geoms_of(self, root_body: int) -> np.ndarray:
+        """Ids of the collision geoms (contype bit 2) in the subtree of ``root_body``."""
+        in_subtree = np.zeros(self.model.nbody, dtype=bool)
+        for body in range(self.model.nbody):
+            b = body
+            while b > 0 and b != root_body:
+                b = self.model.body_parentid[b]
+            in_subtree[body] = b == root_body
+        solid = (self.model.geom_contype & 2) != 0
+        return np.flatnonzero(in_subtree[self.model.geom_bodyid] & solid)
+
+    # --- episode control ---------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last reset (s)."""
+        return float(self.data.time)
+
+    def reset(self, route: int = 0, s: float = 0.0, speed: float = 0.0) -> None:
+        """Put the ego on ``route`` (index) at arc length ``s`` (m) with ``speed`` (m/s)."""
+        self.route = self.network.route(route)
+        if not (np.isfinite(s) and 0.0 <= s < self.route.length):
+            raise ValueError(f"s must be in [0, {self.route.length:.1f}) m on route {route}, got {s}")
+        mujoco.mj_resetData(self.model, self.data)
+        x, y, yaw = self.route.start_pose(s)
+        self.car.apply(self.data, Controls())
+        self.car.place(self.data, x, y, yaw, speed)
+        self._progress = s
+
+    def step(self, controls: Controls) -> None:
+        """Apply ``controls`` and advance one control period."""
+        self.car.apply(self.data, controls)
+        mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+
+    # --- state -----------------------------------------------------------------------------
+
+    def frenet(self) -> Frenet:
+        """The ego's route-relative state (arrays of shape (1,)), tracking progress."""
+        state = self.network.frenet(self.route, self.car.pose(self.data)[None], s_hint=self._progress)
+        self._progress = float(state.s[0])
+        return state
+
+    def collisions(self) -> np.ndarray:
+        """Semantic classes of everything the ego's body touches now (shape (K,), int).
+
+        Tyre contacts with ground and curbs are driving, not collisions; the
+        full collision sensor (impulse, other object) lives in ``sensors``.
+        """
+        ncon = self.data.ncon
+        if ncon == 0:
+            return np.zeros(0, dtype=int)
+        geom = self.data.contact.geom[:ncon]
+        mine = np.isin(geom, self._ego_solid_geoms)
+        other = np.where(mine[:, 0], geom[:, 1], geom[:, 0])[mine.any(axis=1)]
+        classes = self.geom_class[other]
+        return classes[~np.isin(classes, _NOT_OBSTACLES)]
+
+    def set_mocap_poses(self, poses: np.ndarray) -> None:
+        """Move the kinematic cars to poses [x, y, yaw] (shape (mocap_cars, 3))."""
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        if len(poses) != len(self._mocap_ids):
+            raise ValueError(f"poses must have shape ({len(self._mocap_ids)}, 3), got {poses.shape}")
+        ids = self._mocap_ids
+        self.data.mocap_pos[ids, :2] = poses[:, :2]
+        self.data.mocap_pos[ids, 2] = 0.0
+        half = 0.5 * poses[:, 2]
+        self.data.mocap_quat[ids] = np.stack(
+            [np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)], axis=1)
+
+
+def _substeps(control_period: float, timestep: float) -> int:
+    n = int(round(control_period / timestep))
+    if not (np.isfinite(control_period) and n >= 1 and abs(n * timestep - control_period) < 1e-9):
+        raise ValueError(
+            f"control_period must be a positive multiple of the physics timestep {timestep} s, "
+            f"got {control_period}"
+        )
+    return n

@@ -1,0 +1,45 @@
+"""Write the standalone scene files assets/scenes/{town,highway}.xml from the generators.
+
+The files are checked in so that users can open them without Python
+(``python -m mujoco.viewer --mjcf=assets/scenes/town.xml``); tests/test_scene.py
+keeps them equal to what the generators make. Rerun after changing roads or scenes:
+
+    python scripts/export_scenes.py
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+import mjdrive  # noqa: F401  (sets MUJOCO_GL before MuJoCo loads)
+from mjdrive.paths import SCENES_DIR
+from mjdrive.roads import NETWORKS
+from mjdrive.scene import scene_xml
+
+
+def write_atomically(path, text: str) -> None:
+    """Write ``text`` to a temporary file beside ``path``, then rename it over ``path``."""
+    handle, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
+    try:
+        with os.fdopen(handle, "w") as f:
+            f.write(text)
+        os.replace(temp, path)
+    except BaseException:
+        os.unlink(temp)
+        raise
+
+
+def main() -> None:
+    SCENES_DIR.mkdir(parents=True, exist_ok=True)
+    print(f"{'scene':10s} {'file':32s} {'bytes':>8s}")
+    for name in sorted(NETWORKS):
+        path = SCENES_DIR / f"{name}.xml"
+        text = scene_xml(name)
+        write_atomically(path, text)
+        print(f"{name:10s} {str(path.relative_to(SCENES_DIR.parent.parent)):32s} {len(text):8d}")
+    print("rerun: python scripts/export_scenes.py")
+
+
+if __name__ == "__main__":
+    main()
