@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mjdrive.render import OffscreenCamera
 from mjdrive.semantics import geom_classes
 
 # Tessellation of spheres and cylinders for sensor rendering (MuJoCo's default
@@ -77,7 +78,7 @@ class CameraFrame:
         return self.position + (rays * depth[:, None]) @ self.rotation.T
 
 
-class DepthSegmentationCamera:
+class DepthSegmentationCamera(OffscreenCamera):
     """Renders a named model camera to (depth, classes) offscreen, one pass per frame.
 
     Args:
@@ -87,47 +88,10 @@ class DepthSegmentationCamera:
     """
 
     def __init__(self, model: mujoco.MjModel, camera: str, width: int = 128, height: int = 128):
-        self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
-        if self.camera_id < 0:
-            raise ValueError(f"the model has no camera named {camera!r}")
-        for name, value in (("width", width), ("height", height)):
-            if not (8 <= value <= 2048):
-                raise ValueError(f"camera {name} must be in [8, 2048] pixels, got {value}")
-        self.model = model
-        self.width, self.height = width, height
+        super().__init__(model, camera, width, height, samples=0,
+                         tessellation=(SLICES, STACKS), groups=SENSOR_GROUPS)
+        self.set_flags(SEGMENT=True, IDCOLOR=True, SHADOW=False, REFLECTION=False, SKYBOX=False)
         self._classes_of_geom = geom_classes(model).astype(np.uint8)
-        self._gl = mujoco.GLContext(width, height)
-        self._gl.make_current()
-        # The context takes its buffer and its mesh tessellation from the model.
-        # For sensors: a buffer exactly the image size (clearing a video-sized
-        # one every frame would dominate), single-sampled (ids must not blend
-        # at edges), and coarse spheres and cylinders (trees and wheels at the
-        # default 28 x 16 tessellation were most of the triangles of a town).
-        quality, global_ = model.vis.quality, model.vis.global_
-        saved = (quality.offsamples, quality.numslices, quality.numstacks,
-                 global_.offwidth, global_.offheight)
-        quality.offsamples, quality.numslices, quality.numstacks = 0, SLICES, STACKS
-        global_.offwidth, global_.offheight = width, height
-        try:
-            self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50)
-        finally:
-            (quality.offsamples, quality.numslices, quality.numstacks,
-             global_.offwidth, global_.offheight) = saved
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
-        self._scene = mujoco.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom))
-        for flag, on in ((mujoco.mjtRndFlag.mjRND_SEGMENT, True), (mujoco.mjtRndFlag.mjRND_IDCOLOR, True),
-                         (mujoco.mjtRndFlag.mjRND_SHADOW, False), (mujoco.mjtRndFlag.mjRND_REFLECTION, False),
-                         (mujoco.mjtRndFlag.mjRND_SKYBOX, False)):
-            self._scene.flags[flag] = on
-        self._option = mujoco.MjvOption()
-        self._option.geomgroup[:] = SENSOR_GROUPS
-        self._camera = mujoco.MjvCamera()
-        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self._camera.fixedcamid = self.camera_id
-        self._perturb = mujoco.MjvPerturb()
-        self._rect = mujoco.MjrRect(0, 0, width, height)
-        self._rgb = np.empty((height, width, 3), dtype=np.uint8)
-        self._depth = np.empty((height, width), dtype=np.float32)
         self._lookup: tuple[np.ndarray, np.ndarray] | None = None
         extent = model.stat.extent
         self.near = float(model.vis.map.znear * extent)
@@ -135,19 +99,15 @@ class DepthSegmentationCamera:
 
     def render(self, data: mujoco.MjData) -> CameraFrame:
         """Render the current state; returns a :class:`CameraFrame`."""
-        self._gl.make_current()
-        mujoco.mjv_updateScene(self.model, data, self._option, self._perturb, self._camera,
-                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)
-        mujoco.mjr_render(self._rect, self._scene, self._context)
-        mujoco.mjr_readPixels(self._rgb, self._depth, self._rect, self._context)
+        self.draw(data, with_depth=True)
         # Rows come bottom-up from OpenGL. Segmentation ids stay below 2^16 for
         # any scene this size, so the blue channel is always zero.
-        segid = self._rgb[::-1, :, 0].astype(np.int32) | (self._rgb[::-1, :, 1].astype(np.int32) << 8)
+        segid = self.rgb[::-1, :, 0].astype(np.int32) | (self.rgb[::-1, :, 1].astype(np.int32) << 8)
         to_geom, to_class = self._segid_lookup()
         segid = np.minimum(segid, len(to_geom) - 1)
         fovy = np.radians(self.model.cam_fovy[self.camera_id])
         return CameraFrame(
-            depth=self._metric_depth(self._depth[::-1]),
+            depth=self._metric_depth(self.depth[::-1]),
             classes=to_class[segid],
             geom_ids=to_geom[segid],
             position=data.cam_xpos[self.camera_id].copy(),
@@ -162,10 +122,10 @@ class DepthSegmentationCamera:
         The scene lists geoms in model order and its content only changes when
         the number of visual geoms does, so the maps are rebuilt only then.
         """
-        count = self._scene.ngeom
+        count = self.scene.ngeom
         if self._lookup is None or len(self._lookup[0]) != count + 1:
             to_geom = np.full(count + 1, -1, dtype=np.int32)
-            for geom in self._scene.geoms[:count]:
+            for geom in self.scene.geoms[:count]:
                 if geom.segid >= 0 and geom.objtype == mujoco.mjtObj.mjOBJ_GEOM:
                     to_geom[geom.segid + 1] = geom.objid
             to_class = np.where(to_geom >= 0, self._classes_of_geom[np.maximum(to_geom, 0)], 0)
@@ -181,17 +141,3 @@ class DepthSegmentationCamera:
         """
         near, far = self.near, self.far
         return (near * far / (far - buffer.astype(np.float64) * (far - near))).astype(np.float32)
-
-    def close(self) -> None:
-        if self._context is not None:
-            self._context.free()
-            self._context = None
-        if self._gl is not None:
-            self._gl.free()
-            self._gl = None
-
-    def __del__(self):
-        try:
-            self.close()
-        except Exception:  # interpreter shutdown: the GL library may be gone already
-            pass

@@ -34,12 +34,14 @@ def _rollout_parser(sub) -> None:
     p.add_argument("--fps", type=float, default=defaults.fps, help="frames per second (default %(default)s)")
     p.add_argument("--seed", type=int, default=defaults.seed, help="scenery seed (default %(default)s)")
     p.add_argument("--shadows", action="store_true", help="render shadows (about 3x slower on a CPU)")
+    p.add_argument("--sensors", action="store_true",
+                   help="tile segmentation, depth, obstacle masks and d_obs beside the chase view")
 
 
 def _run_rollout(args) -> int:
     config = RolloutConfig(scene=args.scene, route=args.route, seconds=args.seconds, out=args.out,
                            width=args.size[0], height=args.size[1], fps=args.fps, seed=args.seed,
-                           shadows=args.shadows)
+                           shadows=args.shadows, sensors=args.sensors)
     summary = run_rollout(config)
     print("\n".join(summary.lines()))
     return 0

@@ -1,42 +1,143 @@
-"""Offscreen camera views of a world, for videos.
+"""Offscreen rendering of a model camera: the shared machinery and the RGB video view.
 
-Importing :mod:`mjdrive` first selects EGL (``MUJOCO_GL=egl``) unless the
-user chose a backend. Sensor cameras (depth, segmentation) live in
-``mjdrive.sensors`` and render without shadows; the video view may keep them.
+Every camera owns its OpenGL context, picked from ``MUJOCO_GL`` (``egl`` unless
+the user chose another) when the camera is made, not when MuJoCo was first
+imported: a script that imports ``mujoco`` before ``mjdrive`` still renders
+headless. Sensor cameras (:mod:`mjdrive.camera`) render without shadows,
+reflections or multisampling; the video view may keep shadows.
 """
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
 
+BACKENDS = ("egl", "osmesa", "glfw")
 
-class CameraView:
-    """Renders RGB frames (H, W, 3) uint8 from one named camera of a model."""
 
-    def __init__(self, model: mujoco.MjModel, width: int, height: int, camera: str,
-                 shadows: bool = True):
-        limit_w, limit_h = model.vis.global_.offwidth, model.vis.global_.offheight
-        if not (0 < width <= limit_w and 0 < height <= limit_h):
-            raise ValueError(f"size must be at most {limit_w}x{limit_h} pixels, got {width}x{height}")
-        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
+def gl_context(width: int, height: int):
+    """A new OpenGL context of the backend ``MUJOCO_GL`` names (default ``egl``)."""
+    backend = os.environ.get("MUJOCO_GL", "egl").lower()
+    if backend == "egl":
+        from mujoco.egl import GLContext
+    elif backend == "osmesa":
+        from mujoco.osmesa import GLContext
+    elif backend == "glfw":
+        from mujoco.glfw import GLContext
+    else:
+        raise ValueError(f"MUJOCO_GL must be one of {BACKENDS} for offscreen rendering, got {backend!r}")
+    return GLContext(width, height)
+
+
+class OffscreenCamera:
+    """Renders one named camera of a model into colour and depth buffers.
+
+    Args:
+        model: the compiled model.
+        camera: the camera's name.
+        width, height: image size (pixels).
+        samples: multisampling of the offscreen buffer (None: the model's).
+        tessellation: (slices, stacks) of spheres and cylinders (None: the model's).
+        groups: which of the 6 geom groups are drawn (None: MuJoCo's default 0-2).
+
+    The buffer is made exactly the image's size: clearing a video-sized
+    buffer for a small sensor image would cost more than drawing it.
+    """
+
+    def __init__(self, model: mujoco.MjModel, camera: str, width: int, height: int, *,
+                 samples: int | None = None, tessellation: tuple[int, int] | None = None,
+                 groups: tuple[int, ...] | None = None):
+        self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if self.camera_id < 0:
             raise ValueError(f"the model has no camera named {camera!r}")
-        self.camera = camera
-        self._renderer = mujoco.Renderer(model, height, width)
-        self._shadows = shadows
+        for name, value in (("width", width), ("height", height)):
+            if not (8 <= value <= 4096):
+                raise ValueError(f"camera {name} must be in [8, 4096] pixels, got {value}")
+        self.model = model
+        self.width, self.height = width, height
+        self._gl = gl_context(width, height)
+        self._gl.make_current()
+        self._context = _make_context(model, width, height, samples, tessellation)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self.scene = mujoco.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom))
+        self.option = mujoco.MjvOption()
+        if groups is not None:
+            self.option.geomgroup[:] = groups
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._camera.fixedcamid = self.camera_id
+        self._perturb = mujoco.MjvPerturb()
+        self._rect = mujoco.MjrRect(0, 0, width, height)
+        self.rgb = np.empty((height, width, 3), dtype=np.uint8)
+        """Colour buffer of the last render, rows bottom-up as OpenGL reads them."""
+        self.depth = np.empty((height, width), dtype=np.float32)
+        """Window depth of the last render in [0, 1], rows bottom-up."""
 
-    def render(self, data: mujoco.MjData) -> np.ndarray:
-        """The current frame, shape (height, width, 3), dtype uint8."""
-        self._renderer.update_scene(data, camera=self.camera)
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self._shadows
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-        return self._renderer.render()
+    def set_flags(self, **flags: bool) -> None:
+        """Set scene render flags by name, e.g. ``set_flags(SHADOW=False)``."""
+        for name, on in flags.items():
+            self.scene.flags[getattr(mujoco.mjtRndFlag, f"mjRND_{name}")] = on
+
+    def draw(self, data: mujoco.MjData, with_depth: bool = False) -> None:
+        """Render the current state into :attr:`rgb` (and :attr:`depth` if asked)."""
+        self._gl.make_current()
+        mujoco.mjv_updateScene(self.model, data, self.option, self._perturb, self._camera,
+                               mujoco.mjtCatBit.mjCAT_ALL, self.scene)
+        mujoco.mjr_render(self._rect, self.scene, self._context)
+        mujoco.mjr_readPixels(self.rgb, self.depth if with_depth else None, self._rect, self._context)
 
     def close(self) -> None:
-        self._renderer.close()
+        if getattr(self, "_context", None) is not None:
+            self._context.free()
+            self._context = None
+        if getattr(self, "_gl", None) is not None:
+            self._gl.free()
+            self._gl = None
 
-    def __enter__(self) -> "CameraView":
+    def __enter__(self):
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: the GL library may be gone already
+            pass
+
+
+def _make_context(model: mujoco.MjModel, width: int, height: int, samples, tessellation):
+    """An MjrContext with this camera's buffer size, sampling and tessellation.
+
+    MuJoCo reads these from the model when the context is made, so they are
+    set there for the moment and restored.
+    """
+    quality, global_ = model.vis.quality, model.vis.global_
+    saved = (quality.offsamples, quality.numslices, quality.numstacks, global_.offwidth, global_.offheight)
+    if samples is not None:
+        quality.offsamples = samples
+    if tessellation is not None:
+        quality.numslices, quality.numstacks = tessellation
+    global_.offwidth, global_.offheight = width, height
+    try:
+        return mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50)
+    finally:
+        (quality.offsamples, quality.numslices, quality.numstacks,
+         global_.offwidth, global_.offheight) = saved
+
+
+class CameraView(OffscreenCamera):
+    """RGB frames (H, W, 3) uint8 of a named camera, for videos."""
+
+    def __init__(self, model: mujoco.MjModel, width: int, height: int, camera: str,
+                 shadows: bool = False):
+        super().__init__(model, camera, width, height)
+        self.set_flags(SHADOW=shadows, REFLECTION=False)
+
+    def render(self, data: mujoco.MjData) -> np.ndarray:
+        """The current frame, shape (height, width, 3), dtype uint8."""
+        self.draw(data)
+        return self.rgb[::-1].copy()

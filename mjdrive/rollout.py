@@ -13,10 +13,13 @@ import numpy as np
 from tqdm import tqdm
 
 from mjdrive.controllers import FollowerConfig, RouteFollower
+from mjdrive.perception import EgoState, PerceptionConfig, perceive
 from mjdrive.render import CameraView
 from mjdrive.roads import NETWORKS
 from mjdrive.scene import CHASE_CAMERA, SceneConfig
+from mjdrive.sensors import SensorRig
 from mjdrive.video import VideoWriter
+from mjdrive.visualize import sensor_tile
 from mjdrive.world import DEFAULT_CONTROL_PERIOD, World
 
 # Cruise speeds per scene (m/s): 30 km/h in town (seed 003), 90 km/h on the highway.
@@ -36,6 +39,7 @@ class RolloutConfig:
     fps: float = 20.0
     seed: int = 0                  # scenery seed (buildings, trees)
     shadows: bool = False          # shadows cost 3x render time on a CPU; see docs
+    sensors: bool = False          # tile depth, segmentation, masks and d_obs beside the chase view
 
     def validate(self) -> None:
         if self.scene not in NETWORKS:
@@ -89,6 +93,32 @@ def _overlay(frame: np.ndarray, text: str) -> np.ndarray:
     return frame
 
 
+class _Filmer:
+    """Renders one video frame: the chase view, and with sensors the tiled panels."""
+
+    def __init__(self, world: World, config: RolloutConfig):
+        self.world = world
+        self.camera = CameraView(world.model, config.width, config.height, CHASE_CAMERA, config.shadows)
+        self.rig = SensorRig(world) if config.sensors else None
+        self.perception = PerceptionConfig()
+        self.size = (config.width + (config.height if config.sensors else 0), config.height)
+
+    def frame(self, text: str) -> np.ndarray:
+        chase = _overlay(self.camera.render(self.world.data), text)
+        if self.rig is None:
+            return chase
+        world = self.world
+        camera = self.rig.render()
+        ego = EgoState(world.car.pose(world.data), world.ego_front, world.route, world.progress)
+        percept = perceive(camera, world.network, ego, self.perception)
+        return sensor_tile(chase, camera.classes, percept, self.perception.max_range)
+
+    def close(self) -> None:
+        self.camera.close()
+        if self.rig is not None:
+            self.rig.close()
+
+
 def run_rollout(config: RolloutConfig, progress: bool = True) -> RolloutSummary:
     """Drive ``config.route`` of ``config.scene`` and write the video to ``config.out``.
 
@@ -104,8 +134,8 @@ def run_rollout(config: RolloutConfig, progress: bool = True) -> RolloutSummary:
     frame_period = 1.0 / config.fps
     total_frames = int(round(config.seconds * config.fps))
     abs_d, abs_phi, in_collision = [], [], False
-    with VideoWriter(config.out, config.fps, (config.width, config.height)) as video, \
-            CameraView(world.model, config.width, config.height, CHASE_CAMERA, config.shadows) as camera, \
+    filmer = _Filmer(world, config)
+    with VideoWriter(config.out, config.fps, filmer.size) as video, \
             tqdm(total=total_frames, desc="rendering", unit="frame", disable=not progress) as bar:
         next_frame = 0.0
         while video.frames_written < total_frames:
@@ -114,7 +144,7 @@ def run_rollout(config: RolloutConfig, progress: bool = True) -> RolloutSummary:
             if world.time + 1e-9 >= next_frame:
                 text = (f"t {world.time:5.1f} s  v {3.6 * speed:5.1f} km/h  d {state.d[0]:+.2f} m  "
                         f"phi {np.degrees(state.phi[0]):+5.1f} deg")
-                video.write(_overlay(camera.render(world.data), text))
+                video.write(filmer.frame(text))
                 next_frame += frame_period
                 bar.update(1)
             abs_d.append(abs(state.d[0]))
@@ -126,6 +156,7 @@ def run_rollout(config: RolloutConfig, progress: bool = True) -> RolloutSummary:
             in_collision = touching
             summary.distance += abs(speed) * world.control_period
             world.step(follower(world.car.pose(world.data), speed, state.s[0], world.control_period))
+    filmer.close()
     summary.frames = video.frames_written
     summary.sim_seconds = world.time
     summary.mean_abs_d = float(np.mean(abs_d))

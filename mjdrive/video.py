@@ -35,6 +35,8 @@ from types import ModuleType
 
 import numpy as np
 
+from mjdrive.files import publish
+
 __all__ = ["VideoWriter", "read_video", "BACKEND_PYAV", "BACKEND_OPENCV"]
 
 BACKEND_PYAV = "pyav-h264"
@@ -356,7 +358,7 @@ class VideoWriter:
         self._closed = True
         try:
             self._backend.finish()
-            os.replace(self._tmp, self.path)
+            publish(self._tmp, self.path)
         except BaseException:
             self._discard()
             raise

@@ -7,6 +7,8 @@ and takes one :class:`~mjdrive.vehicle.Controls` per control period.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import mujoco
 import numpy as np
 
@@ -39,18 +41,26 @@ class World:
         self.network = make_network(scene) if isinstance(scene, str) else scene
         spec = build_scene(self.network, scene_config)
         for i in range(mocap_cars):
-            add_mocap_car(spec, f"traffic/{i}")
+            add_mocap_car(spec, f"traffic/{i}", paint=i)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.car = Car(self.model, EGO_PREFIX)
         self.n_substeps = _substeps(control_period, self.model.opt.timestep)
         self.control_period = self.n_substeps * self.model.opt.timestep
         self.geom_class = geom_classes(self.model)
-        self._ego_solid_geoms = self._solid_geoms_of(self.car.chassis_id)
+        self._ego_solid = np.zeros(self.model.ngeom, dtype=bool)
+        self._ego_solid[self._solid_geoms_of(self.car.chassis_id)] = True
+        self._obstacle = ~np.isin(self.geom_class, _NOT_OBSTACLES)
+        self.contacts = ContactRecord()
+        self._force = np.zeros(6)
         self._mocap_ids = np.array([self.model.body(f"traffic/{i}/chassis").mocapid[0]
                                     for i in range(mocap_cars)], dtype=int)
         self.route: Route = self.network.route(0)
         self._progress = 0.0
+        self.footprint = footprint(self.model, self.car.chassis_id)
+        """The ego's (and every traffic car's) footprint corners in the car frame (m), (4, 2)."""
+        self.ego_front = float(self.footprint[:, 0].max())
+        """Distance (m) from the car's origin forward to its front bumper."""
 
     def _solid_geoms_of(self, root_body: int) -> np.ndarray:
         """Ids of the collision geoms (contype bit 2) in the subtree of ``root_body``."""
@@ -82,11 +92,36 @@ class World:
         self._progress = s
 
     def step(self, controls: Controls) -> None:
-        """Apply ``controls`` and advance one control period."""
+        """Apply ``controls`` and advance one control period.
+
+        The ego's contacts are checked after every physics step, so a brief
+        impact inside the period is not missed (see :attr:`contacts`).
+        """
         self.car.apply(self.data, controls)
-        mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+        self.contacts = ContactRecord()
+        for _ in range(self.n_substeps):
+            mujoco.mj_step(self.model, self.data)
+            self._record_contacts()
+
+    def _record_contacts(self) -> None:
+        ncon = self.data.ncon
+        if ncon == 0:
+            return
+        geom = self.data.contact.geom[:ncon]
+        mine = self._ego_solid[geom]
+        hits = np.flatnonzero(mine.any(axis=1) & self._obstacle[np.where(mine[:, 0], geom[:, 1], geom[:, 0])])
+        for i in hits:  # rarely more than a few
+            other = geom[i, 1] if mine[i, 0] else geom[i, 0]
+            mujoco.mj_contactForce(self.model, self.data, int(i), self._force)
+            self.contacts.add(int(other), int(self.geom_class[other]),
+                              abs(self._force[0]) * self.model.opt.timestep)
 
     # --- state -----------------------------------------------------------------------------
+
+    @property
+    def progress(self) -> float:
+        """The ego's last known progress s along its route (m), from :meth:`frenet`."""
+        return self._progress
 
     def frenet(self) -> Frenet:
         """The ego's route-relative state (arrays of shape (1,)), tracking progress."""
@@ -95,19 +130,25 @@ class World:
         return state
 
     def collisions(self) -> np.ndarray:
-        """Semantic classes of everything the ego's body touches now (shape (K,), int).
+        """Semantic classes of everything the ego's body hit during the last step (K,), int.
 
-        Tyre contacts with ground and curbs are driving, not collisions; the
-        full collision sensor (impulse, other object) lives in ``sensors``.
+        Tyre contacts with ground and curbs are driving, not collisions.
         """
-        ncon = self.data.ncon
-        if ncon == 0:
-            return np.zeros(0, dtype=int)
-        geom = self.data.contact.geom[:ncon]
-        mine = np.isin(geom, self._ego_solid_geoms)
-        other = np.where(mine[:, 0], geom[:, 1], geom[:, 0])[mine.any(axis=1)]
-        classes = self.geom_class[other]
-        return classes[~np.isin(classes, _NOT_OBSTACLES)]
+        return np.array(sorted(self.contacts.classes), dtype=int)
+
+    def mocap_poses(self) -> np.ndarray:
+        """Poses [x, y, yaw] of the kinematic cars, shape (mocap_cars, 3)."""
+        pos = self.data.mocap_pos[self._mocap_ids]
+        quat = self.data.mocap_quat[self._mocap_ids]
+        yaw = 2.0 * np.arctan2(quat[:, 3], quat[:, 0])
+        return np.c_[pos[:, :2], yaw]
+
+    def traffic_footprints(self) -> np.ndarray:
+        """Footprint corners of the kinematic cars in the world (m), shape (mocap_cars, 4, 2)."""
+        poses = self.mocap_poses()
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        rotation = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], axis=1)  # (K, 2, 2)
+        return poses[:, None, :2] + np.einsum("cj,kji->kci", self.footprint, rotation)
 
     def set_mocap_poses(self, poses: np.ndarray) -> None:
         """Move the kinematic cars to poses [x, y, yaw] (shape (mocap_cars, 3))."""
@@ -120,6 +161,45 @@ class World:
         half = 0.5 * poses[:, 2]
         self.data.mocap_quat[ids] = np.stack(
             [np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)], axis=1)
+
+
+def footprint(model: mujoco.MjModel, body: int) -> np.ndarray:
+    """Corners of the footprint of ``body``'s solid boxes in its own frame (m), shape (4, 2).
+
+    Order: front-left, front-right, rear-right, rear-left.
+    """
+    geoms = np.flatnonzero((model.geom_bodyid == body) & ((model.geom_contype & 2) != 0))
+    pos, size = model.geom_pos[geoms], model.geom_size[geoms]
+    front, rear = np.max(pos[:, 0] + size[:, 0]), np.min(pos[:, 0] - size[:, 0])
+    left, right = np.max(pos[:, 1] + size[:, 1]), np.min(pos[:, 1] - size[:, 1])
+    return np.array([[front, left], [front, right], [rear, right], [rear, left]])
+
+
+@dataclass
+class ContactRecord:
+    """What the ego's body touched during one control period.
+
+    Attributes:
+        impulse: total normal impulse of those contacts (N s).
+        classes: semantic classes of the things touched.
+        strongest_class: class of the thing with the largest impulse (0 if none).
+    """
+
+    impulse: float = 0.0
+    classes: set[int] = field(default_factory=set)
+    strongest_class: int = 0
+    _by_geom: dict[int, float] = field(default_factory=dict, repr=False)
+
+    def add(self, geom: int, cls: int, impulse: float) -> None:
+        self.impulse += impulse
+        self.classes.add(cls)
+        self._by_geom[geom] = self._by_geom.get(geom, 0.0) + impulse
+        if self._by_geom[geom] >= max(self._by_geom.values()):
+            self.strongest_class = cls
+
+    @property
+    def collided(self) -> bool:
+        return bool(self.classes)
 
 
 def _substeps(control_period: float, timestep: float) -> int:

@@ -9,25 +9,11 @@ keeps them equal to what the generators make. Rerun after changing roads or scen
 
 from __future__ import annotations
 
-import os
-import tempfile
-
 import mjdrive  # noqa: F401  (sets MUJOCO_GL before MuJoCo loads)
+from mjdrive.files import write_text_atomically
 from mjdrive.paths import SCENES_DIR
 from mjdrive.roads import NETWORKS
 from mjdrive.scene import scene_xml
-
-
-def write_atomically(path, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path``, then rename it over ``path``."""
-    handle, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
-    try:
-        with os.fdopen(handle, "w") as f:
-            f.write(text)
-        os.replace(temp, path)
-    except BaseException:
-        os.unlink(temp)
-        raise
 
 
 def main() -> None:
@@ -36,7 +22,7 @@ def main() -> None:
     for name in sorted(NETWORKS):
         path = SCENES_DIR / f"{name}.xml"
         text = scene_xml(name)
-        write_atomically(path, text)
+        write_text_atomically(path, text)
         print(f"{name:10s} {str(path.relative_to(SCENES_DIR.parent.parent)):32s} {len(text):8d}")
     print("rerun: python scripts/export_scenes.py")
 

@@ -64,3 +64,16 @@ def test_interrupted_rollout_leaves_no_partial_file(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         run_rollout(RolloutConfig(seconds=2.0, out=str(out), width=64, height=48), progress=False)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_sensor_rollout_tiles_the_sensor_panels_beside_the_chase_view(tmp_path):
+    out = tmp_path / "sensors.mp4"
+    run_rollout(RolloutConfig(seconds=1.0, out=str(out), width=160, height=96, fps=10, sensors=True),
+                progress=False)
+    frames = read_video(out)
+    assert frames.shape == (10, 96, 160 + 96, 3)
+    panels = frames[:, :, 160:]
+    # The segmentation panel (top left of the grid) shows the road's purple (128, 64, 128).
+    segmentation = panels[:, 20:48, :48].reshape(-1, 3).astype(int)
+    assert (np.abs(segmentation - [128, 64, 128]).sum(axis=1) < 60).mean() > 0.1
+    assert out.stat().st_mode & 0o044  # readable by others, like any new file (umask 022)

@@ -75,6 +75,27 @@ def _positions(x0, y0, h0, k, u):
     return np.stack([x0 + dx, y0 + dy], axis=-1)
 
 
+def _local_arclength(xy, x0, y0, h0, k, length) -> np.ndarray:
+    """Arc length within each segment (arrays (M,)) of the foot of each point (N, 2), clamped; (N, M)."""
+    px = xy[:, 0:1] - x0[None, :]
+    py = xy[:, 1:2] - y0[None, :]
+    cos_h, sin_h = np.cos(h0), np.sin(h0)
+    along = px * cos_h + py * sin_h
+    straight = np.abs(k) < 1e-12
+    k_safe = np.where(straight, 1.0, k)
+    # Arc: centre on the left normal at distance 1/k (right for k < 0).
+    cx = -sin_h / k_safe
+    cy = cos_h / k_safe
+    start_angle = np.arctan2(-cy, -cx)
+    point_angle = np.arctan2(py - cy, px - cx)
+    swept = (point_angle - start_angle) * np.sign(k_safe)
+    half_sweep = 0.5 * length * np.abs(k_safe)
+    swept = wrap_angle(swept - half_sweep) + half_sweep  # centred on the arc's middle
+    arc_u = swept / np.abs(k_safe)
+    u = np.where(straight[None, :], along, arc_u)
+    return np.clip(u, 0.0, length[None, :])
+
+
 class Path:
     """A continuous sequence of segments, queried by arc length ``s`` in [0, length].
 
@@ -172,25 +193,28 @@ class Path:
         d = np.cos(h) * dy - np.sin(h) * dx
         return self.s0[best] + u_best, d, dist[rows, best]
 
+    def offsets_per_segment(self, xy, segments=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Each point against each segment on its own: (u, d, distance, heading), each (N, M).
+
+        ``u`` is the clamped arc length of the foot within the segment, ``d``
+        the signed lateral offset, ``distance`` the Euclidean distance to the
+        foot (equal to |d| where the foot is not clamped at an end) and
+        ``heading`` the segment's direction at the foot (rad). ``segments``
+        (index array) restricts the columns to those segments.
+        """
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        idx = slice(None) if segments is None else np.asarray(segments)
+        x0, y0, h0, k, length = self.x0[idx], self.y0[idx], self.h0[idx], self.k[idx], self.seg_length[idx]
+        u = _local_arclength(xy, x0, y0, h0, k, length)
+        foot = _positions(x0, y0, h0, k, u)
+        delta = xy[:, None, :] - foot
+        heading = h0 + k * u
+        d = np.cos(heading) * delta[..., 1] - np.sin(heading) * delta[..., 0]
+        return u, d, np.hypot(delta[..., 0], delta[..., 1]), heading
+
     def _local_arclength(self, xy: np.ndarray) -> np.ndarray:
         """Arc length within each segment of the foot of each point, clamped; (N, M)."""
-        px = xy[:, 0:1] - self.x0[None, :]
-        py = xy[:, 1:2] - self.y0[None, :]
-        cos_h, sin_h = np.cos(self.h0), np.sin(self.h0)
-        along = px * cos_h + py * sin_h
-        straight = np.abs(self.k) < 1e-12
-        k_safe = np.where(straight, 1.0, self.k)
-        # Arc: centre on the left normal at distance 1/k (right for k < 0).
-        cx = -sin_h / k_safe
-        cy = cos_h / k_safe
-        start_angle = np.arctan2(-cy, -cx)
-        point_angle = np.arctan2(py - cy, px - cx)
-        swept = (point_angle - start_angle) * np.sign(k_safe)
-        half_sweep = 0.5 * self.seg_length * np.abs(k_safe)
-        swept = wrap_angle(swept - half_sweep) + half_sweep  # centred on the arc's middle
-        arc_u = swept / np.abs(k_safe)
-        u = np.where(straight[None, :], along, arc_u)
-        return np.clip(u, 0.0, self.seg_length[None, :])
+        return _local_arclength(xy, self.x0, self.y0, self.h0, self.k, self.seg_length)
 
     # --- derived paths ------------------------------------------------------------------
 

@@ -127,6 +127,12 @@ class RoadNetwork:
     layout: Layout
     routes: list[Route] = field(default_factory=list)
 
+    def __post_init__(self):
+        # Every lane's segments side by side, for queries against all lanes at once.
+        self._all_segments = Path([seg for lane in self.lanes for seg in lane.path.segments])
+        self._segment_lane = np.concatenate([np.full(len(l.path.segments), l.id) for l in self.lanes])
+        self._segment_half_width = 0.5 * np.array([self.lanes[i].width for i in self._segment_lane])
+
     def lane(self, lane_id: int) -> Lane:
         return self.lanes[lane_id]
 
@@ -155,6 +161,36 @@ class RoadNetwork:
             s, d, _ = route.path.project(xy, hint - window, hint + window)
         phi = wrap_angle(poses[:, 2] - route.path.heading(s))
         return Frenet(s, d, phi, route.lane_at(s), self.layout.on_road(xy))
+
+    def lane_directions(self, xy, yaw: float, near: tuple[float, float, float] | None = None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """Which points lie in lanes driven the way ``yaw`` (rad) points, and which
+        only in lanes driven against it.
+
+        Args:
+            xy: points, shape (N, 2).
+            yaw: the direction of travel to compare with (rad).
+            near: optional (x, y, radius) m: only lanes passing within
+                ``radius`` of (x, y) are considered (points must lie there too),
+                which keeps per-frame queries cheap in a large map.
+
+        Returns:
+            ``(along, against)``, each (N,) bool: ``along`` where some lane holding
+            the point runs within 90 deg of ``yaw``; ``against`` where lanes hold
+            the point but all run more than 90 deg from it (the opposing lanes).
+        """
+        segments = None
+        half_width = self._segment_half_width
+        if near is not None:
+            x, y, radius = near
+            _, _, dist, _ = self._all_segments.offsets_per_segment(np.array([[x, y]]))
+            segments = np.flatnonzero(dist[0] <= radius + half_width)
+            half_width = half_width[segments]
+        _, d, dist, heading = self._all_segments.offsets_per_segment(xy, segments)
+        inside = np.isclose(dist, np.abs(d), atol=1e-6) & (np.abs(d) <= half_width)
+        aligned = np.cos(heading - yaw) > 0.0
+        along = (inside & aligned).any(axis=1)
+        return along, inside.any(axis=1) & ~along
 
     def locate(self, poses) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Nearest lane to each pose [x, y, yaw] (N, 3) going the pose's way.

@@ -1,0 +1,175 @@
+"""The ego's sensor rig: depth + segmentation camera, collision, lane invasion,
+three rangefinder beams, and the car's own motion.
+
+Cameras render only when a reading asks for them (``read(camera=True)``),
+never on physics substeps. Everything else is cheap and read every time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from mjdrive.camera import CameraFrame, DepthSegmentationCamera
+from mjdrive.scene import COLLISION_GROUP, FRONT_CAMERA
+from mjdrive.world import World
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Sensor settings (SI units).
+
+    The camera defaults follow seed 000's CARLA set-up scaled to this CPU:
+    128 x 128 pixels and a 90 degree field of view.
+    """
+
+    camera_width: int = 128          # pixels
+    camera_height: int = 128         # pixels
+    camera_fovy: float = np.pi / 2   # rad, vertical field of view
+    # Seed 001's three proximity sensors: straight ahead and 30 degrees either side.
+    ray_angles: tuple[float, float, float] = (0.0, np.pi / 6, -np.pi / 6)  # rad, + = left
+    ray_height: float = 0.5          # m above the ground at the front bumper
+    ray_range: float = 50.0          # m; a beam that hits nothing reads this
+
+    def validate(self) -> None:
+        for name in ("camera_width", "camera_height"):
+            value = getattr(self, name)
+            if not (8 <= value <= 2048):
+                raise ValueError(f"SensorConfig.{name} must be in [8, 2048] pixels, got {value}")
+        if not (0.1 <= self.camera_fovy <= 3.0):
+            raise ValueError(f"SensorConfig.camera_fovy must be in [0.1, 3.0] rad, got {self.camera_fovy}")
+        if not (0 < self.ray_range <= 500):
+            raise ValueError(f"SensorConfig.ray_range must be in (0, 500] m, got {self.ray_range}")
+
+
+@dataclass(frozen=True)
+class Collision:
+    """Collision during the last control period: flag, other object's class, impulse (N s)."""
+
+    collided: bool
+    other_class: int
+    impulse: float
+
+
+@dataclass(frozen=True)
+class LaneInvasion:
+    """Lane events since the previous reading.
+
+    Attributes:
+        crossed_marking: a corner of the car's footprint crossed the edge of
+            its route lane (a lane marking, or a curb in town).
+        left_road: the car's centre left the drivable surface.
+        outside_lane: whether a corner is outside the lane right now.
+    """
+
+    crossed_marking: bool
+    left_road: bool
+    outside_lane: bool
+
+
+@dataclass(frozen=True)
+class SensorReading:
+    """One reading of the whole rig; ``camera`` is None unless it was asked for."""
+
+    camera: CameraFrame | None
+    collision: Collision
+    lane_invasion: LaneInvasion
+    rays: np.ndarray          # (3,) m, ranges of the three beams
+    speed: float              # m/s, signed forward speed
+    acceleration: np.ndarray  # (2,) m/s^2, forward and leftward
+    yaw_rate: float           # rad/s, + = turning left
+
+
+class SensorRig:
+    """The sensors of the ego in one :class:`World`."""
+
+    def __init__(self, world: World, config: SensorConfig | None = None):
+        self.config = config or SensorConfig()
+        self.config.validate()
+        self.world = world
+        model = world.model
+        self._camera_id = model.camera(FRONT_CAMERA).id
+        model.cam_fovy[self._camera_id] = np.degrees(self.config.camera_fovy)
+        self._camera: DepthSegmentationCamera | None = None  # made on first use
+        self.renders = 0
+        self._ray_origin = np.array([world.ego_front, 0.0, self.config.ray_height])  # chassis frame
+        self._ray_groups = np.zeros(6, dtype=np.uint8)
+        self._ray_groups[[0, COLLISION_GROUP]] = 1  # what a beam can hit: solid things
+        self._was_outside = False
+        self._was_on_road = True
+
+    # --- the reading ----------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Forget lane-invasion history (call after ``world.reset``)."""
+        self._was_outside = False
+        self._was_on_road = True
+
+    def read(self, camera: bool = False) -> SensorReading:
+        """Read every sensor; renders the camera only if ``camera`` is True."""
+        world, car, data = self.world, self.world.car, self.world.data
+        contacts = world.contacts
+        return SensorReading(
+            camera=self.render() if camera else None,
+            collision=Collision(contacts.collided, contacts.strongest_class, contacts.impulse),
+            lane_invasion=self._lane_invasion(),
+            rays=self.rays(),
+            speed=car.speed(data),
+            acceleration=self._planar_acceleration(),
+            yaw_rate=car.yaw_rate(data),
+        )
+
+    def _planar_acceleration(self) -> np.ndarray:
+        """Acceleration in the car's frame, [forward, leftward] (m/s^2)."""
+        world = self.world
+        yaw = world.car.pose(world.data)[2]
+        ax, ay = world.car.acceleration(world.data)[:2]
+        c, s = np.cos(yaw), np.sin(yaw)
+        return np.array([c * ax + s * ay, -s * ax + c * ay])
+
+    def render(self) -> CameraFrame:
+        """Render the front depth + segmentation camera now."""
+        if self._camera is None:
+            cfg = self.config
+            self._camera = DepthSegmentationCamera(self.world.model, FRONT_CAMERA,
+                                                   cfg.camera_width, cfg.camera_height)
+        self.renders += 1
+        return self._camera.render(self.world.data)
+
+    def rays(self) -> np.ndarray:
+        """Ranges (m) of the three beams from the front bumper, shape (3,)."""
+        data = self.world.data
+        chassis = self.world.car.chassis_id
+        rotation = data.xmat[chassis].reshape(3, 3)
+        origin = data.xpos[chassis] + rotation @ self._ray_origin
+        hit = np.zeros(1, dtype=np.int32)
+        ranges = np.empty(len(self.config.ray_angles))
+        for i, angle in enumerate(self.config.ray_angles):
+            direction = rotation @ np.array([np.cos(angle), np.sin(angle), 0.0])
+            distance = mujoco.mj_ray(self.world.model, data, origin, direction, self._ray_groups,
+                                     1, chassis, hit)
+            ranges[i] = distance if 0 <= distance <= self.config.ray_range else self.config.ray_range
+        return ranges
+
+    def _lane_invasion(self) -> LaneInvasion:
+        world = self.world
+        pose = world.car.pose(world.data)
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        corners = pose[:2] + world.footprint @ np.array([[c, s], [-s, c]])
+        state = world.frenet()
+        corner_s, corner_d, _ = world.route.path.project(corners, state.s[0] - 10.0, state.s[0] + 10.0)
+        half_width = 0.5 * world.network.lane(int(state.lane_id[0])).width
+        outside = bool(np.any(np.abs(corner_d) > half_width))
+        on_road = bool(state.on_road[0])
+        reading = LaneInvasion(crossed_marking=outside and not self._was_outside,
+                               left_road=self._was_on_road and not on_road,
+                               outside_lane=outside)
+        self._was_outside, self._was_on_road = outside, on_road
+        return reading
+
+    def close(self) -> None:
+        if self._camera is not None:
+            self._camera.close()
+            self._camera = None

@@ -1,0 +1,84 @@
+"""Pictures of what the sensors and perception see, as RGB uint8 images.
+
+Colourised segmentation, a depth colour map, the obstacle masks, and a tile
+of these beside the chase view for ``mjdrive rollout --sensors``.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from mjdrive.perception import Percept
+from mjdrive.semantics import SemanticClass, color_table
+
+_CLASS_COLORS = color_table()
+
+
+def segmentation_image(classes: np.ndarray) -> np.ndarray:
+    """Class ids (H, W) -> CARLA-like colours (H, W, 3) uint8."""
+    return _CLASS_COLORS[classes]
+
+
+def depth_image(distance: np.ndarray, max_range: float) -> np.ndarray:
+    """Distances (H, W) m -> turbo colour map (near red, far blue) (H, W, 3) uint8; sky black."""
+    scaled = np.clip(1.0 - distance / max_range, 0.0, 1.0)
+    rgb = cv2.applyColorMap((255 * scaled).astype(np.uint8), cv2.COLORMAP_TURBO)[..., ::-1]
+    rgb = np.ascontiguousarray(rgb)
+    rgb[distance >= max_range] = 0
+    return rgb
+
+
+def mask_image(percept: Percept) -> np.ndarray:
+    """Obstacle masks (H, W, 3) uint8: vehicles blue, pedestrians red, opposing-lane
+    pixels dropped by perception dark grey, pixels that made d_obs white."""
+    shape = percept.distance_map.shape
+    rgb = np.zeros((*shape, 3), dtype=np.uint8)
+    palette = {SemanticClass.VEHICLE: (40, 90, 255), SemanticClass.PEDESTRIAN: (230, 40, 60)}
+    for cls, mask in percept.masks.items():
+        rgb[mask] = palette.get(cls, (200, 200, 0))
+    rgb[percept.opposing] = (70, 70, 70)
+    rgb[percept.used] = (255, 255, 255)
+    return rgb
+
+
+def label(image: np.ndarray, text: str, row: int = 0) -> np.ndarray:
+    """Write ``text`` in white with a black outline at the top-left (in place)."""
+    scale = max(0.35, image.shape[0] / 720)
+    origin = (int(8 * scale) + 2, int((26 + 30 * row) * scale) + 4)
+    cv2.putText(image, text, origin, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA)
+    cv2.putText(image, text, origin, cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 1, cv2.LINE_AA)
+    return image
+
+
+def sensor_tile(chase: np.ndarray, classes: np.ndarray, percept: Percept, max_range: float) -> np.ndarray:
+    """The chase view (H, W, 3) with a 2 x 2 grid of sensor panels to its right.
+
+    Panels: segmentation, depth, masks, and a panel with d_obs and each class's
+    distance. Returns (H, W + H', 3) uint8 where H' is H rounded down to even.
+    """
+    height = chase.shape[0]
+    side = height // 2
+    panels = [
+        label(_fit(segmentation_image(classes), side), "segmentation"),
+        label(_fit(depth_image(percept.distance_map, max_range), side), "depth"),
+        label(_fit(mask_image(percept), side), "masks"),
+        _summary(percept, side),
+    ]
+    grid = np.vstack([np.hstack(panels[:2]), np.hstack(panels[2:])])
+    if grid.shape[0] < height:
+        grid = np.vstack([grid, np.zeros((height - grid.shape[0], grid.shape[1], 3), np.uint8)])
+    return np.hstack([chase, grid])
+
+
+def _fit(image: np.ndarray, side: int) -> np.ndarray:
+    return cv2.resize(image, (side, side), interpolation=cv2.INTER_NEAREST)
+
+
+def _summary(percept: Percept, side: int) -> np.ndarray:
+    panel = np.full((side, side, 3), 24, dtype=np.uint8)
+    label(panel, f"d_obs {percept.d_obs:5.1f} m")
+    names = {SemanticClass.VEHICLE: "vehicle", SemanticClass.PEDESTRIAN: "pedestrian"}
+    for row, (cls, distance) in enumerate(sorted(percept.per_class.items()), start=1):
+        label(panel, f"{names.get(cls, cls)} {distance:5.1f} m", row=row)
+    return panel
