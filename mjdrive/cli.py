@@ -36,12 +36,14 @@ def _rollout_parser(sub) -> None:
     p.add_argument("--shadows", action="store_true", help="render shadows (about 3x slower on a CPU)")
     p.add_argument("--sensors", action="store_true",
                    help="tile segmentation, depth, obstacle masks and d_obs beside the chase view")
+    p.add_argument("--ground-truth", action="store_true",
+                   help="with --sensors: also show d_obs computed from the poses")
 
 
 def _run_rollout(args) -> int:
     config = RolloutConfig(scene=args.scene, route=args.route, seconds=args.seconds, out=args.out,
                            width=args.size[0], height=args.size[1], fps=args.fps, seed=args.seed,
-                           shadows=args.shadows, sensors=args.sensors)
+                           shadows=args.shadows, sensors=args.sensors, ground_truth=args.ground_truth)
     summary = run_rollout(config)
     print("\n".join(summary.lines()))
     return 0

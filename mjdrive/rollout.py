@@ -13,7 +13,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mjdrive.controllers import FollowerConfig, RouteFollower
-from mjdrive.perception import EgoState, PerceptionConfig, perceive
+from mjdrive.perception import EgoState, PerceptionConfig, ground_truth_d_obs, perceive
 from mjdrive.render import CameraView
 from mjdrive.roads import NETWORKS
 from mjdrive.scene import CHASE_CAMERA, SceneConfig
@@ -40,6 +40,7 @@ class RolloutConfig:
     seed: int = 0                  # scenery seed (buildings, trees)
     shadows: bool = False          # shadows cost 3x render time on a CPU; see docs
     sensors: bool = False          # tile depth, segmentation, masks and d_obs beside the chase view
+    ground_truth: bool = False     # with sensors: also show d_obs from the poses (for checking)
 
     def validate(self) -> None:
         if self.scene not in NETWORKS:
@@ -50,6 +51,8 @@ class RolloutConfig:
         max_fps = 1.0 / DEFAULT_CONTROL_PERIOD
         if not (np.isfinite(self.fps) and 1 <= self.fps <= max_fps):
             raise ValueError(f"fps must be in [1, {max_fps:g}] (the control rate), got {self.fps}")
+        if self.ground_truth and not self.sensors:
+            raise ValueError("ground_truth shows d_obs from the poses beside the sensor panels: it needs sensors")
         for name in ("width", "height"):
             value = getattr(self, name)
             if not (16 <= value <= 1920 and value % 2 == 0):
@@ -101,6 +104,7 @@ class _Filmer:
         self.camera = CameraView(world.model, config.width, config.height, CHASE_CAMERA, config.shadows)
         self.rig = SensorRig(world) if config.sensors else None
         self.perception = PerceptionConfig()
+        self.ground_truth = config.ground_truth
         self.size = (config.width + (config.height if config.sensors else 0), config.height)
 
     def frame(self, text: str) -> np.ndarray:
@@ -111,7 +115,10 @@ class _Filmer:
         camera = self.rig.render()
         ego = EgoState(world.car.pose(world.data), world.ego_front, world.route, world.progress)
         percept = perceive(camera, world.network, ego, self.perception)
-        return sensor_tile(chase, camera.classes, percept, self.perception.max_range)
+        truth = None
+        if self.ground_truth:
+            truth = ground_truth_d_obs(world.network, ego, world.traffic_footprints(), self.perception)
+        return sensor_tile(chase, camera.classes, percept, self.perception.max_range, truth)
 
     def close(self) -> None:
         self.camera.close()

@@ -51,11 +51,13 @@ def label(image: np.ndarray, text: str, row: int = 0) -> np.ndarray:
     return image
 
 
-def sensor_tile(chase: np.ndarray, classes: np.ndarray, percept: Percept, max_range: float) -> np.ndarray:
+def sensor_tile(chase: np.ndarray, classes: np.ndarray, percept: Percept, max_range: float,
+                truth: float | None = None) -> np.ndarray:
     """The chase view (H, W, 3) with a 2 x 2 grid of sensor panels to its right.
 
-    Panels: segmentation, depth, masks, and a panel with d_obs and each class's
-    distance. Returns (H, W + H', 3) uint8 where H' is H rounded down to even.
+    Panels: segmentation, depth, masks, and a panel with d_obs, each class's
+    distance and, if given, the ground-truth d_obs. Returns (H, W + H', 3)
+    uint8 where H' is H rounded down to even.
     """
     height = chase.shape[0]
     side = height // 2
@@ -63,7 +65,7 @@ def sensor_tile(chase: np.ndarray, classes: np.ndarray, percept: Percept, max_ra
         label(_fit(segmentation_image(classes), side), "segmentation"),
         label(_fit(depth_image(percept.distance_map, max_range), side), "depth"),
         label(_fit(mask_image(percept), side), "masks"),
-        _summary(percept, side),
+        _summary(percept, side, truth),
     ]
     grid = np.vstack([np.hstack(panels[:2]), np.hstack(panels[2:])])
     if grid.shape[0] < height:
@@ -75,10 +77,13 @@ def _fit(image: np.ndarray, side: int) -> np.ndarray:
     return cv2.resize(image, (side, side), interpolation=cv2.INTER_NEAREST)
 
 
-def _summary(percept: Percept, side: int) -> np.ndarray:
+def _summary(percept: Percept, side: int, truth: float | None) -> np.ndarray:
     panel = np.full((side, side, 3), 24, dtype=np.uint8)
-    label(panel, f"d_obs {percept.d_obs:5.1f} m")
+    lines = [f"d_obs {percept.d_obs:5.1f} m"]
+    if truth is not None:
+        lines.append(f"truth {truth:5.1f} m")
     names = {SemanticClass.VEHICLE: "vehicle", SemanticClass.PEDESTRIAN: "pedestrian"}
-    for row, (cls, distance) in enumerate(sorted(percept.per_class.items()), start=1):
-        label(panel, f"{names.get(cls, cls)} {distance:5.1f} m", row=row)
+    lines += [f"{names.get(cls, cls)} {distance:5.1f} m" for cls, distance in sorted(percept.per_class.items())]
+    for row, text in enumerate(lines):
+        label(panel, text, row=row)
     return panel

@@ -31,6 +31,7 @@ def test_rollout_writes_the_requested_frames_and_they_show_a_scene(tmp_path):
     (["--size", "161x96"], "width must be an even number"),
     (["--seconds", "nan"], "seconds must be in (0, 3600]"),
     (["--fps", "60"], "fps must be in [1, 20]"),
+    (["--ground-truth"], "it needs sensors"),
 ])
 def test_bad_arguments_fail_clearly_and_leave_nothing(tmp_path, capsys, args, message):
     out = tmp_path / "v.mp4"
