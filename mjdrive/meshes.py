@@ -30,28 +30,41 @@ def _yaw_matrix(yaw: float) -> np.ndarray:
 
 
 class MeshBuilder:
-    """Accumulates closed triangle shapes in world coordinates (m)."""
+    """Accumulates closed triangle shapes in world coordinates (m).
+
+    Every shape may carry a texture coordinate ``uv`` for all its vertices,
+    so one mesh can show several flat colours from a small texture atlas.
+    """
 
     def __init__(self):
         self._verts: list[np.ndarray] = []
         self._faces: list[np.ndarray] = []
+        self._uv: list[np.ndarray] = []
         self._count = 0
 
     def __len__(self) -> int:
         return len(self._faces)
 
-    def _add(self, verts: np.ndarray, faces: np.ndarray) -> None:
+    def _add(self, verts: np.ndarray, faces: np.ndarray, rotation=None, centre=None, uv=None) -> None:
+        if rotation is not None:
+            verts = verts @ np.asarray(rotation, dtype=float).T
+        if centre is not None:
+            verts = verts + np.asarray(centre, dtype=float)
         self._verts.append(verts)
         self._faces.append(faces + self._count)
+        self._uv.append(np.tile(np.asarray(uv if uv is not None else (0.0, 0.0), dtype=float), (len(verts), 1)))
         self._count += len(verts)
 
-    def box(self, centre, half_sizes, yaw: float = 0.0) -> None:
-        """A box with ``half_sizes`` (3,) m about ``centre`` (3,), turned by ``yaw`` rad about z."""
-        verts = (_CUBE_VERTS * np.asarray(half_sizes, dtype=float)) @ _yaw_matrix(yaw).T
-        self._add(verts + np.asarray(centre, dtype=float), _CUBE_FACES)
+    def box(self, centre, half_sizes, yaw: float = 0.0, rotation=None, uv=None) -> None:
+        """A box with ``half_sizes`` (3,) m about ``centre`` (3,), turned by ``yaw``
+        rad about z or by a ``rotation`` matrix (3, 3)."""
+        rotation = _yaw_matrix(yaw) if rotation is None else rotation
+        self._add(_CUBE_VERTS * np.asarray(half_sizes, dtype=float), _CUBE_FACES, rotation, centre, uv)
 
-    def cylinder(self, centre, radius: float, half_height: float, sides: int = 10) -> None:
-        """A vertical prism of ``sides`` faces approximating a cylinder."""
+    def cylinder(self, centre, radius: float, half_height: float, sides: int = 10,
+                 rotation=None, uv=None) -> None:
+        """A prism of ``sides`` faces approximating a cylinder along z (or along the
+        third column of ``rotation``)."""
         angle = 2 * np.pi * np.arange(sides) / sides
         ring = np.c_[radius * np.cos(angle), radius * np.sin(angle)]
         verts = np.concatenate([np.c_[ring, np.full(sides, -half_height)],
@@ -65,7 +78,7 @@ class MeshBuilder:
             np.c_[np.full(sides, bottom), j, i],                    # bottom cap (facing down)
             np.c_[np.full(sides, top), i + sides, j + sides],       # top cap
         ])
-        self._add(verts + np.asarray(centre, dtype=float), faces)
+        self._add(verts, faces, rotation, centre, uv)
 
     def sphere(self, centre, radius: float, rings: int = 5, sides: int = 10) -> None:
         """A UV sphere of ``rings`` latitude bands and ``sides`` longitudes."""
@@ -85,10 +98,14 @@ class MeshBuilder:
             faces.append(np.c_[a0 + i, a1 + j, a0 + j])
         last = (rings - 2) * sides
         faces.append(np.c_[np.full(sides, south), last + j, last + i])
-        self._add(verts + np.asarray(centre, dtype=float), np.concatenate(faces))
+        self._add(verts, np.concatenate(faces), None, centre)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """All vertices (V, 3) float and faces (F, 3) int of the merged mesh."""
         if not self._verts:
             return np.zeros((0, 3)), np.zeros((0, 3), dtype=int)
         return np.concatenate(self._verts), np.concatenate(self._faces)
+
+    def texcoords(self) -> np.ndarray:
+        """Texture coordinate of every vertex, (V, 2)."""
+        return np.concatenate(self._uv) if self._uv else np.zeros((0, 2))

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mjdrive.kinematic_car import add_kinematic_car
 from mjdrive.meshes import MeshBuilder
 from mjdrive.paths import CAR_XML
 from mjdrive.roads import Disc, Layout, Rect, RoadNetwork, Strip
@@ -357,40 +358,24 @@ def add_ego(spec: mujoco.MjSpec, pose=(0.0, 0.0, 0.0)) -> None:
                        xyaxes=[0, -1, 0, 0, 0, 1])  # looking straight ahead along +x
 
 
-# Paint of kinematic cars, cycled (the ego keeps the asset's red).
-TRAFFIC_PAINT = ((0.85, 0.85, 0.88, 1), (0.15, 0.2, 0.45, 1), (0.1, 0.1, 0.1, 1), (0.55, 0.58, 0.6, 1),
-                 (0.2, 0.45, 0.3, 1), (0.9, 0.75, 0.2, 1), (0.35, 0.55, 0.8, 1), (0.45, 0.15, 0.15, 1))
-
-
 # Where a kinematic car waits until it is placed: under the ground, out of
 # sight and out of reach (they do not collide with each other).
 PARKED = (0.0, 0.0, -50.0)
 
 
 def add_mocap_car(spec: mujoco.MjSpec, name: str, pose=None, paint: int = 0) -> None:
-    """A kinematic copy of the car asset, moved through ``data.mocap_pos``.
+    """A kinematic car ``{name}/chassis`` moved through ``data.mocap_pos``/``mocap_quat``.
 
-    Its joints, actuators, tendons, sensors and tyre spheres are dropped, so it
-    adds no degrees of freedom; its body collides with the ego only (bit 3),
-    not with the ground, buildings or other kinematic cars. ``pose`` is
-    [x, y, yaw]; without one the car waits at ``PARKED``, which is also where
-    ``mj_resetData`` puts it back.
+    It has no degrees of freedom, one visual mesh and the asset's solid boxes
+    (see :mod:`mjdrive.kinematic_car`); the boxes collide with the ego only
+    (bit 3), not with the ground, buildings or other kinematic cars. ``pose``
+    is [x, y, yaw]; without one the car waits at ``PARKED``, which is also
+    where ``mj_resetData`` puts it back.
     """
-    car = mujoco.MjSpec.from_file(str(CAR_XML))
-    for element in [*car.sensors, *car.actuators, *car.tendons, *car.joints]:
-        car.delete(element)
-    for geom in car.geoms:
-        if geom.contype == 0 and geom.conaffinity & 1:
-            car.delete(geom)  # a tyre sphere: a kinematic car does not roll
-        elif geom.contype:
-            geom.contype, geom.conaffinity = KINEMATIC["contype"], KINEMATIC["conaffinity"]
-    car.material("paint").rgba = list(TRAFFIC_PAINT[paint % len(TRAFFIC_PAINT)])
-    if pose is None:
-        frame = spec.worldbody.add_frame(pos=list(PARKED))
-    else:
-        frame = spec.worldbody.add_frame(pos=[pose[0], pose[1], 0.0], quat=_yaw_quat(pose[2]))
-    spec.attach(car, frame=frame, prefix=f"{name}/")
-    spec.body(f"{name}/chassis").mocap = True
+    body = add_kinematic_car(spec, name, PARKED if pose is None else (pose[0], pose[1], 0.0),
+                             KINEMATIC, COLLISION_GROUP, paint)
+    if pose is not None:
+        body.quat = _yaw_quat(pose[2])
 
 
 def scene_xml(name: str, config: SceneConfig | None = None) -> str:
