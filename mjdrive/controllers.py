@@ -7,11 +7,13 @@ route geometry and the car's pose and speed.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from mjdrive.roads import Route, wrap_angle
+from mjdrive.traffic.idm import IDMConfig, idm_acceleration
 from mjdrive.vehicle import CarParams, Controls
 
 
@@ -27,6 +29,8 @@ class FollowerConfig:
     speed_kp: float = 0.4             # throttle or brake per m/s of speed error
     speed_ki: float = 0.1             # per m of integrated error
     integral_limit: float = 5.0       # m, anti-windup bound of the integral
+    idm: IDMConfig = field(default_factory=IDMConfig)  # how it follows a leader
+    follow_horizon: float = 1.0       # s: the IDM acceleration is turned into a target speed this far ahead
 
     def validate(self) -> None:
         for name in ("cruise_speed", "max_lateral_accel", "max_decel", "lookahead_min", "lookahead_time"):
@@ -59,14 +63,15 @@ class PurePursuit:
     def steer(self, pose: np.ndarray, speed: float, s: float) -> float:
         """CARLA steer in [-1, 1] (negative = left) for pose [x, y, yaw] at progress ``s`` (m)."""
         wheelbase = self.car.wheelbase
-        x, y, yaw = pose
-        rear = np.array([x, y]) - 0.5 * wheelbase * np.array([np.cos(yaw), np.sin(yaw)])
+        x, y, yaw = (float(v) for v in pose)
+        rear_x = x - 0.5 * wheelbase * math.cos(yaw)
+        rear_y = y - 0.5 * wheelbase * math.sin(yaw)
         lookahead = max(self.config.lookahead_min, self.config.lookahead_time * abs(speed))
-        goal = self.route.path.position(np.array([s - 0.5 * wheelbase + lookahead]))[0]
-        to_goal = goal - rear
-        alpha = wrap_angle(np.arctan2(to_goal[1], to_goal[0]) - yaw)
-        delta = np.arctan2(2.0 * wheelbase * np.sin(alpha), max(np.hypot(*to_goal), 1e-6))
-        return float(np.clip(-delta / self.car.max_steer, -1.0, 1.0))
+        goal_x, goal_y = self.route.path.position(np.array([s - 0.5 * wheelbase + lookahead]))[0]
+        dx, dy = goal_x - rear_x, goal_y - rear_y
+        alpha = float(wrap_angle(math.atan2(dy, dx) - yaw))
+        delta = math.atan2(2.0 * wheelbase * math.sin(alpha), max(math.hypot(dx, dy), 1e-6))
+        return min(max(-delta / self.car.max_steer, -1.0), 1.0)
 
 
 class SpeedPID:
@@ -83,11 +88,11 @@ class SpeedPID:
         """(throttle, brake), each in [0, 1], to bring ``speed`` to ``target`` (m/s)."""
         error = target - speed
         limit = self.config.integral_limit
-        self.integral = float(np.clip(self.integral + error * dt, -limit, limit))
+        self.integral = min(max(self.integral + error * dt, -limit), limit)
         u = self.config.speed_kp * error + self.config.speed_ki * self.integral
         if target < 0.05 and speed < 0.3:
             return 0.0, 1.0  # hold still at a stop
-        return float(np.clip(u, 0.0, 1.0)), float(np.clip(-u, 0.0, 1.0))
+        return min(max(u, 0.0), 1.0), min(max(-u, 0.0), 1.0)
 
 
 class RouteFollower:
@@ -110,7 +115,18 @@ class RouteFollower:
         """Planned speed (m/s) at progress ``s`` (m)."""
         return float(np.interp(s, self._s, self._v))
 
-    def __call__(self, pose: np.ndarray, speed: float, s: float, dt: float) -> Controls:
-        """Controls for the current pose [x, y, yaw], speed (m/s), progress (m) and period (s)."""
-        throttle, brake = self.speed.pedals(self.target_speed(s), speed, dt)
+    def __call__(self, pose: np.ndarray, speed: float, s: float, dt: float,
+                 leader: tuple[float, float] | None = None) -> Controls:
+        """Controls for the current pose [x, y, yaw], speed (m/s), progress (m) and period (s).
+
+        ``leader`` = (gap m, speed m/s) of whatever is ahead in the lane (a car,
+        or a stop line as a standing leader): the target speed then follows IDM
+        (``FollowerConfig.idm``) one second ahead, so the car keeps its distance.
+        """
+        target = self.target_speed(s)
+        if leader is not None:
+            gap, leader_speed = leader
+            accel = idm_acceleration(speed, max(target, 0.1), gap, leader_speed, self.config.idm)
+            target = min(target, max(0.0, speed + float(accel) * self.config.follow_horizon))
+        throttle, brake = self.speed.pedals(target, speed, dt)
         return Controls(throttle=throttle, steer=self.steering.steer(pose, speed, s), brake=brake)

@@ -414,7 +414,10 @@ class Car:
     def velocity3(self, data: mujoco.MjData) -> np.ndarray:
         """World linear velocity of the chassis origin (m/s), shape (3,)."""
         rot = self._rotation(data)
-        return data.qvel[self._dof:self._dof + 3] + np.cross(self._omega(data, rot), rot @ self._offset_pos)
+        linear = data.qvel[self._dof:self._dof + 3]
+        if not self._offset_pos.any():  # the free joint is on the chassis itself
+            return linear.copy()
+        return linear + np.cross(self._omega(data, rot), rot @ self._offset_pos)
 
     def velocity(self, data: mujoco.MjData) -> np.ndarray:
         """World planar velocity (vx, vy) of the chassis origin (m/s), shape (2,)."""

@@ -12,12 +12,17 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from mjdrive.roads import Frenet, RoadNetwork, Route, make_network
-from mjdrive.scene import EGO_PREFIX, SceneConfig, add_mocap_car, build_scene
+from mjdrive.roads import Frenet, RoadNetwork, Route, make_network, wrap_angle
+from mjdrive.scene import EGO_PREFIX, PARKED, SceneConfig, add_mocap_car, build_scene
+from mjdrive.traffic import make_traffic, traffic_capacity
 from mjdrive.semantics import SemanticClass, geom_classes
 from mjdrive.vehicle import Car, Controls
 
 DEFAULT_CONTROL_PERIOD = 0.05  # s: 20 Hz, CARLA's usual fixed_delta_seconds
+GLIDE_RADIUS = 12.0  # m: traffic this close to the ego (could touch it within a period) moves smoothly
+# Physics steps between checks of the ego's contacts: 0.01 s, well inside the
+# ~0.04 s a MuJoCo impact lasts (contact time constant 0.02 s).
+CONTACT_CHECK_STEPS = 2
 
 # Contacts with these classes are driving, not collisions.
 _NOT_OBSTACLES = (SemanticClass.TERRAIN, SemanticClass.ROAD, SemanticClass.LANE_MARKING)
@@ -33,12 +38,16 @@ class World:
         mocap_cars: number of kinematic cars to add (moved by writing
             ``data.mocap_pos``/``mocap_quat``, see :meth:`set_mocap_poses`).
         scene_config: scenery choices (seeded buildings and trees).
+        traffic: a traffic configuration (``mjdrive.traffic``); the world then
+            adds as many kinematic cars as it needs and moves them every step.
     """
 
     def __init__(self, scene: str | RoadNetwork = "town", *,
                  control_period: float = DEFAULT_CONTROL_PERIOD, mocap_cars: int = 0,
-                 scene_config: SceneConfig | None = None):
+                 scene_config: SceneConfig | None = None, traffic=None):
         self.network = make_network(scene) if isinstance(scene, str) else scene
+        if traffic is not None:
+            mocap_cars = max(mocap_cars, traffic_capacity(traffic))
         spec = build_scene(self.network, scene_config)
         for i in range(mocap_cars):
             add_mocap_car(spec, f"traffic/{i}", paint=i)
@@ -53,14 +62,22 @@ class World:
         self._obstacle = ~np.isin(self.geom_class, _NOT_OBSTACLES)
         self.contacts = ContactRecord()
         self._force = np.zeros(6)
+        touch = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, EGO_PREFIX + "collision_touch")
+        self._touch = int(self.model.sensor_adr[touch]) if touch >= 0 else None
         self._mocap_ids = np.array([self.model.body(f"traffic/{i}/chassis").mocapid[0]
                                     for i in range(mocap_cars)], dtype=int)
+        contiguous = len(self._mocap_ids) and np.all(np.diff(self._mocap_ids) == 1)
+        # A slice writes MjData's arrays in place faster than fancy indexing.
+        self._mocap_rows = (slice(self._mocap_ids[0], self._mocap_ids[-1] + 1) if contiguous
+                            else self._mocap_ids)
         self.route: Route = self.network.route(0)
         self._progress = 0.0
         self.footprint = footprint(self.model, self.car.chassis_id)
         """The ego's (and every traffic car's) footprint corners in the car frame (m), (4, 2)."""
         self.ego_front = float(self.footprint[:, 0].max())
         """Distance (m) from the car's origin forward to its front bumper."""
+        self.traffic = None if traffic is None else make_traffic(
+            self.network, traffic, len(self._mocap_ids), self.footprint)
 
     def _solid_geoms_of(self, root_body: int) -> np.ndarray:
         """Ids of the collision geoms (contype bit 2) in the subtree of ``root_body``."""
@@ -80,8 +97,9 @@ class World:
         """Simulated time since the last reset (s)."""
         return float(self.data.time)
 
-    def reset(self, route: int = 0, s: float = 0.0, speed: float = 0.0) -> None:
-        """Put the ego on ``route`` (index) at arc length ``s`` (m) with ``speed`` (m/s)."""
+    def reset(self, route: int = 0, s: float = 0.0, speed: float = 0.0, seed: int | None = None) -> None:
+        """Put the ego on ``route`` (index) at arc length ``s`` (m) with ``speed`` (m/s);
+        traffic, if any, respawns around it, deterministic in ``seed``."""
         self.route = self.network.route(route)
         if not (np.isfinite(s) and 0.0 <= s < self.route.length):
             raise ValueError(f"s must be in [0, {self.route.length:.1f}) m on route {route}, got {s}")
@@ -90,31 +108,70 @@ class World:
         self.car.apply(self.data, Controls())
         self.car.place(self.data, x, y, yaw, speed)
         self._progress = s
+        if self.traffic is not None:
+            self.traffic.reset(np.array([x, y, yaw]), speed, seed)
+            self._traffic_poses = self.traffic.poses()
+            self._write_mocap(self._traffic_poses, self.traffic.active)
+            mujoco.mj_forward(self.model, self.data)
 
     def step(self, controls: Controls) -> None:
         """Apply ``controls`` and advance one control period.
 
-        The ego's contacts are checked after every physics step, so a brief
-        impact inside the period is not missed (see :attr:`contacts`).
+        Physics runs in chunks of ``CONTACT_CHECK_STEPS`` steps; the ego's
+        contacts are checked after each, so an impact inside the period is not
+        missed (MuJoCo's contacts last several steps: see :attr:`contacts`).
+        Traffic, if any, moves once per period: cars near the ego glide to their
+        new poses chunk by chunk, so a contact never sees one jump; the rest jump.
         """
         self.car.apply(self.data, controls)
         self.contacts = ContactRecord()
-        for _ in range(self.n_substeps):
-            mujoco.mj_step(self.model, self.data)
-            self._record_contacts()
+        chunks = np.diff(np.r_[0:self.n_substeps:CONTACT_CHECK_STEPS, self.n_substeps])
+        glide = self._move_traffic() if self.traffic is not None else None
+        done = 0
+        for steps in chunks:
+            done += steps
+            if glide is not None:
+                rows, start, delta = glide
+                f = done / self.n_substeps
+                yaw = start[:, 2] + f * delta[:, 2]
+                self.data.mocap_pos[rows, :2] = start[:, :2] + f * delta[:, :2]
+                self.data.mocap_quat[rows, 0] = np.cos(0.5 * yaw)
+                self.data.mocap_quat[rows, 3] = np.sin(0.5 * yaw)
+            mujoco.mj_step(self.model, self.data, nstep=int(steps))
+            self._record_contacts(steps * self.model.opt.timestep)
 
-    def _record_contacts(self) -> None:
-        ncon = self.data.ncon
-        if ncon == 0:
+    def _move_traffic(self):
+        """Advance traffic one period and write its end poses; returns the cars to
+        glide (mocap rows, start poses, pose change) or None."""
+        was_active, start = self.traffic.active.copy(), self._traffic_poses
+        ego = self.car.pose(self.data)
+        self.traffic.advance(self.control_period, ego, self.car.speed(self.data))
+        active, end = self.traffic.active, self.traffic.poses()
+        self._traffic_poses = end
+        self._write_mocap(end, active)
+        near = np.flatnonzero(was_active & active
+                              & (np.hypot(start[:, 0] - ego[0], start[:, 1] - ego[1]) < GLIDE_RADIUS))
+        if len(near) == 0:
+            return None
+        delta = end[near] - start[near]
+        delta[:, 2] = wrap_angle(delta[:, 2])
+        return self._mocap_ids[near], start[near], delta
+
+    def _record_contacts(self, duration: float) -> None:
+        """Add the ego's current obstacle contacts, held for ``duration`` s, to :attr:`contacts`."""
+        # Fast path: the car's touch sensor over its body reads zero unless
+        # something touches the body (tyres are bodies of their own).
+        if self._touch is not None and self.data.sensordata[self._touch] == 0.0:
             return
-        geom = self.data.contact.geom[:ncon]
+        if self.data.ncon == 0:
+            return
+        geom = self.data.contact.geom
         mine = self._ego_solid[geom]
         hits = np.flatnonzero(mine.any(axis=1) & self._obstacle[np.where(mine[:, 0], geom[:, 1], geom[:, 0])])
         for i in hits:  # rarely more than a few
             other = geom[i, 1] if mine[i, 0] else geom[i, 0]
             mujoco.mj_contactForce(self.model, self.data, int(i), self._force)
-            self.contacts.add(int(other), int(self.geom_class[other]),
-                              abs(self._force[0]) * self.model.opt.timestep)
+            self.contacts.add(int(other), int(self.geom_class[other]), abs(self._force[0]) * duration)
 
     # --- state -----------------------------------------------------------------------------
 
@@ -150,17 +207,27 @@ class World:
         rotation = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], axis=1)  # (K, 2, 2)
         return poses[:, None, :2] + np.einsum("cj,kji->kci", self.footprint, rotation)
 
-    def set_mocap_poses(self, poses: np.ndarray) -> None:
-        """Move the kinematic cars to poses [x, y, yaw] (shape (mocap_cars, 3))."""
+    def set_mocap_poses(self, poses: np.ndarray, active: np.ndarray | None = None) -> None:
+        """Move the kinematic cars to poses [x, y, yaw] (shape (mocap_cars, 3)); cars
+        not ``active`` ((mocap_cars,) bool) wait under the ground."""
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
         if len(poses) != len(self._mocap_ids):
             raise ValueError(f"poses must have shape ({len(self._mocap_ids)}, 3), got {poses.shape}")
-        ids = self._mocap_ids
-        self.data.mocap_pos[ids, :2] = poses[:, :2]
-        self.data.mocap_pos[ids, 2] = 0.0
+        self._write_mocap(poses, np.ones(len(poses), dtype=bool) if active is None else active)
+
+    def _write_mocap(self, poses: np.ndarray, active: np.ndarray) -> None:
+        rows = self._mocap_rows
+        position = self.data.mocap_pos[rows]  # a copy for index arrays, a view for slices
+        position[:, :2] = poses[:, :2]
+        position[:, 2] = 0.0
+        position[~active] = PARKED
+        self.data.mocap_pos[rows] = position
+        quat = self.data.mocap_quat[rows]
         half = 0.5 * poses[:, 2]
-        self.data.mocap_quat[ids] = np.stack(
-            [np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)], axis=1)
+        quat[:, 0] = np.cos(half)
+        quat[:, 3] = np.sin(half)
+        quat[:, 1:3] = 0.0
+        self.data.mocap_quat[rows] = quat
 
 
 def footprint(model: mujoco.MjModel, body: int) -> np.ndarray:

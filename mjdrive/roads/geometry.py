@@ -67,33 +67,52 @@ class Segment:
 
 def _positions(x0, y0, h0, k, u):
     """Points at arc length ``u`` along segments; all arrays broadcast. Returns (..., 2)."""
-    h = h0 + k * u
-    straight = np.abs(k) < 1e-12
-    k_safe = np.where(straight, 1.0, k)
-    dx = np.where(straight, u * np.cos(h0), (np.sin(h) - np.sin(h0)) / k_safe)
-    dy = np.where(straight, u * np.sin(h0), (np.cos(h0) - np.cos(h)) / k_safe)
-    return np.stack([x0 + dx, y0 + dy], axis=-1)
+    x, y = _SegmentTable(x0, y0, h0, k, np.ones_like(np.asarray(k, dtype=float))).points(u)
+    return np.stack([x, y], axis=-1)
 
 
-def _local_arclength(xy, x0, y0, h0, k, length) -> np.ndarray:
-    """Arc length within each segment (arrays (M,)) of the foot of each point (N, 2), clamped; (N, M)."""
-    px = xy[:, 0:1] - x0[None, :]
-    py = xy[:, 1:2] - y0[None, :]
-    cos_h, sin_h = np.cos(h0), np.sin(h0)
-    along = px * cos_h + py * sin_h
-    straight = np.abs(k) < 1e-12
-    k_safe = np.where(straight, 1.0, k)
-    # Arc: centre on the left normal at distance 1/k (right for k < 0).
-    cx = -sin_h / k_safe
-    cy = cos_h / k_safe
-    start_angle = np.arctan2(-cy, -cx)
-    point_angle = np.arctan2(py - cy, px - cx)
-    swept = (point_angle - start_angle) * np.sign(k_safe)
-    half_sweep = 0.5 * length * np.abs(k_safe)
-    swept = wrap_angle(swept - half_sweep) + half_sweep  # centred on the arc's middle
-    arc_u = swept / np.abs(k_safe)
-    u = np.where(straight[None, :], along, arc_u)
-    return np.clip(u, 0.0, length[None, :])
+class _SegmentTable:
+    """Per-segment constants for fast vectorised queries (arrays of shape (M,)).
+
+    Straight segments and arcs share one formula set; ``k_safe`` stands in
+    for zero curvature where a division needs it, and ``straight`` selects.
+    """
+
+    def __init__(self, x0, y0, h0, k, length):
+        self.x0, self.y0, self.h0 = (np.asarray(a, dtype=float) for a in (x0, y0, h0))
+        self.k, self.length = np.asarray(k, dtype=float), np.asarray(length, dtype=float)
+        self.cos0, self.sin0 = np.cos(self.h0), np.sin(self.h0)
+        self.straight = np.abs(self.k) < 1e-12
+        self.k_safe = np.where(self.straight, 1.0, self.k)
+        # An arc's centre lies on the left normal at distance 1/k (right for k < 0).
+        self.cx = self.x0 - self.sin0 / self.k_safe
+        self.cy = self.y0 + self.cos0 / self.k_safe
+        self.start_angle = np.arctan2(self.y0 - self.cy, self.x0 - self.cx)
+        self.turn = np.sign(self.k_safe)
+        self.radius = 1.0 / np.abs(self.k_safe)
+        self.half_sweep = 0.5 * self.length * np.abs(self.k_safe)
+
+    def subset(self, idx) -> "_SegmentTable":
+        return _SegmentTable(self.x0[idx], self.y0[idx], self.h0[idx], self.k[idx], self.length[idx])
+
+    def arclength(self, xy: np.ndarray) -> np.ndarray:
+        """Arc length within each segment of the foot of each point (N, 2), clamped; (N, M)."""
+        px, py = xy[:, 0:1], xy[:, 1:2]
+        along = (px - self.x0) * self.cos0 + (py - self.y0) * self.sin0
+        angle = np.arctan2(py - self.cy, px - self.cx)
+        swept = (angle - self.start_angle) * self.turn - self.half_sweep
+        swept = (swept + np.pi) % (2.0 * np.pi) - np.pi + self.half_sweep  # centred on the arc's middle
+        u = np.where(self.straight, along, swept * self.radius)
+        return np.minimum(np.maximum(u, 0.0), self.length)
+
+    def points(self, u, idx=slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """x and y (m) at arc lengths ``u`` along segments ``idx`` (broadcasting)."""
+        h = self.h0[idx] + self.k[idx] * u
+        straight, k_safe = self.straight[idx], self.k_safe[idx]
+        cos0, sin0 = self.cos0[idx], self.sin0[idx]
+        dx = np.where(straight, u * cos0, (np.sin(h) - sin0) / k_safe)
+        dy = np.where(straight, u * sin0, (cos0 - np.cos(h)) / k_safe)
+        return self.x0[idx] + dx, self.y0[idx] + dy
 
 
 class Path:
@@ -115,6 +134,7 @@ class Path:
         self.seg_length = np.array([s.length for s in segments])
         self.s0 = np.concatenate([[0.0], np.cumsum(self.seg_length)[:-1]])
         self.length = float(self.seg_length.sum())
+        self._table = _SegmentTable(self.x0, self.y0, self.h0, self.k, self.seg_length)
 
     def __repr__(self) -> str:
         return f"Path({len(self.segments)} segments, {self.length:.1f} m)"
@@ -123,18 +143,18 @@ class Path:
 
     def segment_index(self, s) -> np.ndarray:
         """Index of the segment containing arc length ``s`` (clamped to the path)."""
-        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
-        return np.clip(np.searchsorted(self.s0, s, side="right") - 1, 0, len(self.segments) - 1)
+        s = np.minimum(np.maximum(np.asarray(s, dtype=float), 0.0), self.length)
+        return np.maximum(np.searchsorted(self.s0, s, side="right") - 1, 0)
 
     def position(self, s) -> np.ndarray:
         """Points at arc lengths ``s`` (shape (N,)), clamped to the path; returns (N, 2)."""
-        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        s = np.minimum(np.maximum(np.asarray(s, dtype=float), 0.0), self.length)
         i = self.segment_index(s)
-        return _positions(self.x0[i], self.y0[i], self.h0[i], self.k[i], s - self.s0[i])
+        return np.stack(self._table.points(s - self.s0[i], i), axis=-1)
 
     def heading(self, s) -> np.ndarray:
         """Direction of travel (rad, wrapped) at arc lengths ``s``, shape (N,)."""
-        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        s = np.minimum(np.maximum(np.asarray(s, dtype=float), 0.0), self.length)
         i = self.segment_index(s)
         return wrap_angle(self.h0[i] + self.k[i] * (s - self.s0[i]))
 
@@ -144,9 +164,18 @@ class Path:
 
     def frame_at(self, s, d=0.0) -> np.ndarray:
         """Points offset laterally by ``d`` (m, left positive) at arc lengths ``s``; (N, 2)."""
-        h = self.heading(s)
-        normal = np.stack([-np.sin(h), np.cos(h)], axis=-1)
-        return self.position(s) + np.asarray(d, dtype=float)[..., None] * normal
+        return self.pose_at(s, d)[0]
+
+    def pose_at(self, s, d=0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Points (N, 2) offset laterally by ``d`` (m) at arc lengths ``s``, and the
+        path's heading (N,) rad there, with one segment lookup."""
+        s = np.minimum(np.maximum(np.asarray(s, dtype=float), 0.0), self.length)
+        i = self.segment_index(s)
+        u = s - self.s0[i]
+        heading = self.h0[i] + self.k[i] * u
+        x, y = self._table.points(u, i)
+        d = np.asarray(d, dtype=float)
+        return np.stack([x - d * np.sin(heading), y + d * np.cos(heading)], axis=-1), wrap_angle(heading)
 
     @property
     def start(self) -> np.ndarray:
@@ -172,25 +201,25 @@ class Path:
             measured against the end tangent) and Euclidean distance to it.
         """
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        u = self._local_arclength(xy)  # (N, M), clamped to each segment
-        outside = np.zeros(u.shape, dtype=bool)
+        u = self._table.arclength(xy)  # (N, M), clamped to each segment
         if s_min is not None or s_max is not None:
-            lo = np.full(len(xy), -np.inf) if s_min is None else np.broadcast_to(s_min, len(xy))
-            hi = np.full(len(xy), np.inf) if s_max is None else np.broadcast_to(s_max, len(xy))
-            seg_end = self.s0 + self.seg_length
-            u = np.clip(u, np.clip(lo[:, None] - self.s0, 0.0, self.seg_length),
-                        np.clip(hi[:, None] - self.s0, 0.0, self.seg_length))
-            outside = (seg_end[None, :] < lo[:, None]) | (self.s0[None, :] > hi[:, None])
-        foot = _positions(self.x0, self.y0, self.h0, self.k, u)  # (N, M, 2)
-        delta = xy[:, None, :] - foot
-        dist = np.hypot(delta[..., 0], delta[..., 1])
-        dist = np.where(outside, np.inf, dist)
+            lo = -np.inf if s_min is None else np.reshape(s_min, (-1, 1))
+            hi = np.inf if s_max is None else np.reshape(s_max, (-1, 1))
+            u = np.minimum(np.maximum(u, lo - self.s0), hi - self.s0)
+            outside = (u < 0.0) | (u > self.seg_length)  # the window misses the segment
+            u = np.minimum(np.maximum(u, 0.0), self.seg_length)
+        else:
+            outside = None
+        fx, fy = self._table.points(u)  # (N, M) each
+        dx, dy = xy[:, 0:1] - fx, xy[:, 1:2] - fy
+        dist = np.hypot(dx, dy)
+        if outside is not None:
+            dist = np.where(outside, np.inf, dist)
         best = np.argmin(dist, axis=1)
         rows = np.arange(len(xy))
         u_best = u[rows, best]
         h = self.h0[best] + self.k[best] * u_best
-        dx, dy = delta[rows, best, 0], delta[rows, best, 1]
-        d = np.cos(h) * dy - np.sin(h) * dx
+        d = np.cos(h) * dy[rows, best] - np.sin(h) * dx[rows, best]
         return self.s0[best] + u_best, d, dist[rows, best]
 
     def offsets_per_segment(self, xy, segments=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -203,18 +232,17 @@ class Path:
         (index array) restricts the columns to those segments.
         """
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        idx = slice(None) if segments is None else np.asarray(segments)
-        x0, y0, h0, k, length = self.x0[idx], self.y0[idx], self.h0[idx], self.k[idx], self.seg_length[idx]
-        u = _local_arclength(xy, x0, y0, h0, k, length)
-        foot = _positions(x0, y0, h0, k, u)
-        delta = xy[:, None, :] - foot
-        heading = h0 + k * u
-        d = np.cos(heading) * delta[..., 1] - np.sin(heading) * delta[..., 0]
-        return u, d, np.hypot(delta[..., 0], delta[..., 1]), heading
+        table = self._table if segments is None else self._table.subset(np.asarray(segments))
+        u = table.arclength(xy)
+        fx, fy = table.points(u)
+        dx, dy = xy[:, 0:1] - fx, xy[:, 1:2] - fy
+        heading = table.h0 + table.k * u
+        d = np.cos(heading) * dy - np.sin(heading) * dx
+        return u, d, np.hypot(dx, dy), heading
 
     def _local_arclength(self, xy: np.ndarray) -> np.ndarray:
         """Arc length within each segment of the foot of each point, clamped; (N, M)."""
-        return _local_arclength(xy, self.x0, self.y0, self.h0, self.k, self.seg_length)
+        return self._table.arclength(xy)
 
     # --- derived paths ------------------------------------------------------------------
 

@@ -93,7 +93,9 @@ def make_highway(config: HighwayConfig | None = None) -> RoadNetwork:
         dash=(config.dash_length, config.dash_gap),
     )
     routes = [Route(f"lane {lane.id}", [lane]) for lane in lanes]
-    return RoadNetwork("highway", lanes, {lane.id: [] for lane in lanes}, layout, routes)
+    offsets = np.array([lane_offset(config, i) for i in range(config.num_lanes)])
+    return RoadNetwork("highway", lanes, {lane.id: [] for lane in lanes}, layout, routes,
+                       reference=ref, lane_offsets=offsets)
 
 
 def _extent(ref: Path, half_width: float) -> tuple[float, float, float, float]:

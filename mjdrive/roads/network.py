@@ -126,6 +126,10 @@ class RoadNetwork:
     successors: dict[int, list[int]]
     layout: Layout
     routes: list[Route] = field(default_factory=list)
+    reference: Path | None = None
+    """For a one-way multi-lane road: the line whose parallel offsets the lanes are."""
+    lane_offsets: np.ndarray | None = None
+    """With ``reference``: each lane centre's lateral offset from it (m, left positive)."""
 
     def __post_init__(self):
         # Every lane's segments side by side, for queries against all lanes at once.
@@ -187,7 +191,7 @@ class RoadNetwork:
             segments = np.flatnonzero(dist[0] <= radius + half_width)
             half_width = half_width[segments]
         _, d, dist, heading = self._all_segments.offsets_per_segment(xy, segments)
-        inside = np.isclose(dist, np.abs(d), atol=1e-6) & (np.abs(d) <= half_width)
+        inside = (dist - np.abs(d) <= 1e-6) & (np.abs(d) <= half_width)
         aligned = np.cos(heading - yaw) > 0.0
         along = (inside & aligned).any(axis=1)
         return along, inside.any(axis=1) & ~along
@@ -206,7 +210,7 @@ class RoadNetwork:
         for lane in self.lanes:
             s, d, dist = lane.path.project(poses[:, :2])
             aligned = np.abs(wrap_angle(poses[:, 2] - lane.path.heading(s))) < 0.5 * np.pi
-            inside = np.isclose(dist, np.abs(d), atol=1e-6) & (np.abs(d) <= 0.5 * lane.width)
+            inside = (dist - np.abs(d) <= 1e-6) & (np.abs(d) <= 0.5 * lane.width)
             better = aligned & inside & (np.abs(d) < np.abs(best_d))
             best_id = np.where(better, lane.id, best_id)
             best_s = np.where(better, s, best_s)

@@ -55,7 +55,7 @@ class Strip:
 
     def contains(self, xy: np.ndarray) -> np.ndarray:
         s, d, dist = self.path.project(xy)
-        inside_ends = np.isclose(dist, np.abs(d), atol=1e-6)  # foot is not clamped at an end
+        inside_ends = (dist - np.abs(d) <= 1e-6)  # foot is not clamped at an end
         return inside_ends & (d <= self.left) & (d >= -self.right)
 
     def pieces(self, max_length: float) -> list[Rect]:

@@ -1,0 +1,399 @@
+"""Highway traffic: IDM car following and MOBIL lane changes on exact curved lanes.
+
+Every vehicle lives in the road's own coordinates: progress ``s`` along the
+reference line and lateral offset ``d`` from it (lanes are exact parallel
+offsets), so lane-centre tracking on curves is exact and neighbour search is
+a sort. All updates are numpy over all vehicles; nothing loops per vehicle.
+The ego is one more road user in the neighbour search: traffic follows it,
+and yields to it, like any other vehicle, but the traffic model never moves it.
+
+Two ways to populate the road:
+- a fixed count spawned around the ego (seed 002's 20-80 vehicles on 3 lanes);
+- Poisson insertion (seed 004): slow cars appear ahead of the ego, fast ones
+  behind, and cars far from the ego are removed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mjdrive.roads import RoadNetwork
+from mjdrive.traffic.idm import NO_LEADER_GAP, IDMConfig, MOBILConfig, idm_acceleration, mobil_gain
+
+_LANE_KEY = 1e7  # m; sort key = lane * _LANE_KEY + s keeps lanes apart
+
+
+@dataclass(frozen=True)
+class PoissonConfig:
+    """Seed 004's insertion of slow and fast cars (rates per second, speeds in m/s).
+
+    Seed 004 gives 55.55 m/s for the fast cars but also a 22.22 m/s speed limit
+    that all its cars keep; the fast cars here drive at the limit.
+    """
+
+    slow_rate: float = 0.1
+    slow_speed: float = 11.1
+    fast_rate: float = 0.01
+    fast_speed: float = 22.22
+    insert_ahead: float = 150.0    # m ahead of the ego where slow cars appear
+    insert_behind: float = 100.0   # m behind the ego where fast cars appear
+    remove_beyond: float = 300.0   # m from the ego beyond which cars are removed
+    pool: int = 40                 # kinematic cars kept for insertion
+
+
+@dataclass(frozen=True)
+class HighwayTrafficConfig:
+    """Highway traffic settings (SI units)."""
+
+    vehicles: int = 40                             # seed 002 sweeps 20, 40, 60, 80
+    desired_speed: tuple[float, float] = (20.0, 30.0)  # m/s, drawn uniformly per vehicle
+    spawn_behind: float = 100.0                    # m behind the ego ...
+    spawn_ahead: float = 600.0                     # ... to m ahead of it
+    spawn_gap: float = 8.0                         # m, least bumper-to-bumper gap at spawn
+    ego_clearance: float = 20.0                    # m kept free before and behind the ego at spawn
+    idm: IDMConfig = field(default_factory=IDMConfig)
+    mobil: MOBILConfig = field(default_factory=MOBILConfig)
+    poisson: PoissonConfig | None = None           # set for seed 004's mode (then vehicles = 0)
+
+    def validate(self, capacity: int) -> None:
+        if not (0 <= self.vehicles <= capacity):
+            raise ValueError(f"HighwayTrafficConfig.vehicles must be in [0, {capacity}], got {self.vehicles}")
+        low, high = self.desired_speed
+        if not (0 < low <= high <= 60):
+            raise ValueError(f"HighwayTrafficConfig.desired_speed must satisfy 0 < low <= high <= 60 m/s, "
+                             f"got {self.desired_speed}")
+
+
+@dataclass
+class EgoOnRoad:
+    """The ego in road coordinates: s, d (m), speed (m/s), half width (m)."""
+
+    s: float
+    d: float
+    speed: float
+    half_width: float = 0.9
+    front: float = 2.3
+    rear: float = 2.2
+
+
+class HighwayTraffic:
+    """Vehicles on a one-way multi-lane road, updated once per control period.
+
+    Args:
+        network: a road with ``reference`` and ``lane_offsets`` (the highway).
+        capacity: the most vehicles at once (the world's kinematic car pool).
+        footprint: a vehicle's footprint corners in its own frame (4, 2) m.
+    """
+
+    def __init__(self, network: RoadNetwork, config: HighwayTrafficConfig, capacity: int,
+                 footprint: np.ndarray):
+        if network.reference is None:
+            raise ValueError(f"highway traffic needs a road with a reference line; {network.name!r} has none")
+        config.validate(capacity)
+        self.network, self.config, self.capacity = network, config, capacity
+        self.reference = network.reference
+        self.offsets = np.asarray(network.lane_offsets, dtype=float)
+        self.lane_width = float(network.lanes[0].width)
+        self.front = float(footprint[:, 0].max())
+        self.rear = float(-footprint[:, 0].min())
+        self.half_width = float(footprint[:, 1].max())
+        n = capacity
+        self.active = np.zeros(n, dtype=bool)
+        self.s = np.zeros(n)
+        self.d = np.zeros(n)
+        self.speed = np.zeros(n)
+        self.desired = np.zeros(n)
+        self.lane = np.zeros(n, dtype=int)
+        self.target = np.zeros(n, dtype=int)
+        self.since_change = np.zeros(n)
+        self.accel = np.zeros(n)
+        self.time = 0.0
+        self._until_decision = 0.0
+        self.rng = np.random.default_rng(0)
+        self.ego_leader: tuple[float, float] = (NO_LEADER_GAP, 0.0)
+        """(gap m, speed m/s) of what was ahead of the ego at the last step, for
+        classical controllers and ground truth (a learning agent uses its sensors)."""
+
+    # --- populating ------------------------------------------------------------------------
+
+    def reset(self, ego_pose: np.ndarray, ego_speed: float, seed: int | None = None) -> None:
+        """Remove everyone, then spawn ``config.vehicles`` around the ego at pose
+        [x, y, yaw]; deterministic in ``seed``."""
+        self.spawn(self.ego_on_road(ego_pose, ego_speed), seed)
+
+    def advance(self, dt: float, ego_pose: np.ndarray, ego_speed: float) -> None:
+        """Advance every vehicle by ``dt`` seconds, the ego (pose [x, y, yaw], speed) as it is now."""
+        self.step(dt, self.ego_on_road(ego_pose, ego_speed))
+
+    def spawn(self, ego: EgoOnRoad, seed: int | None = None) -> None:
+        """Remove everyone, then spawn ``config.vehicles`` around the ego, deterministic in ``seed``."""
+        self.rng = np.random.default_rng(seed)
+        self.active[:] = False
+        self.time = 0.0
+        self.since_change[:] = self.config.mobil.cooldown
+        lanes, s = self._spawn_slots(ego, self.config.vehicles)
+        self._insert(lanes, s, self.rng.uniform(*self.config.desired_speed, len(s)))
+        self.ego_leader = self._leader_of(ego, self._entries(ego))
+
+    def _spawn_slots(self, ego: EgoOnRoad, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """Lane and s (m) of ``count`` vehicles spread over the stretch around the ego,
+        at least ``spawn_gap`` apart and clear of the ego."""
+        cfg = self.config
+        lanes = np.sort(self.rng.integers(0, len(self.offsets), count))
+        start = max(0.0, ego.s - cfg.spawn_behind)
+        end = min(self.reference.length - self.front, ego.s + cfg.spawn_ahead)
+        pitch = self.front + self.rear + cfg.spawn_gap
+        ego_lane = self.lane_of(np.array([ego.d]))[0]
+        out_lane, out_s = [], []
+        for lane in range(len(self.offsets)):
+            n = int((lanes == lane).sum())
+            blocked = (ego.s - cfg.ego_clearance, ego.s + cfg.ego_clearance) if lane == ego_lane else None
+            out_s.append(_spread(self.rng, n, start, end, pitch, blocked))
+            out_lane.append(np.full(len(out_s[-1]), lane))
+        return np.concatenate(out_lane).astype(int), np.concatenate(out_s)
+
+    def _insert(self, lanes: np.ndarray, s: np.ndarray, desired: np.ndarray) -> None:
+        free = np.flatnonzero(~self.active)[:len(s)]
+        if len(free) < len(s):
+            raise ValueError(f"more vehicles ({len(s)}) than free kinematic cars ({len(free)})")
+        self.active[free] = True
+        self.lane[free] = self.target[free] = lanes
+        self.s[free], self.d[free] = s, self.offsets[lanes]
+        self.desired[free] = desired
+        self.since_change[free] = self.config.mobil.cooldown
+        # Start near the equilibrium speed for each gap, so nobody brakes hard at once.
+        self.speed[free] = desired
+        gaps, leader_speed = self._leaders(None, free)
+        idm = self.config.idm
+        self.speed[free] = np.clip((gaps - idm.min_gap) / idm.time_headway, 0.0, desired)
+
+    def lane_of(self, d: np.ndarray) -> np.ndarray:
+        """Nearest lane index to lateral offsets ``d`` (m)."""
+        return np.argmin(np.abs(np.asarray(d)[:, None] - self.offsets[None, :]), axis=1)
+
+    # --- the update ----------------------------------------------------------------------------
+
+    def step(self, dt: float, ego: EgoOnRoad | None = None) -> None:
+        """Advance every vehicle by ``dt`` seconds, the ego taken as it is now."""
+        self.time += dt
+        self.since_change += dt
+        if self.config.poisson is not None and ego is not None:
+            self._poisson(dt, ego)
+        idx = np.flatnonzero(self.active)
+        entries = self._entries(ego)
+        if ego is not None:
+            self.ego_leader = self._leader_of(ego, entries)
+        if len(idx) == 0:
+            return
+        gaps, leader_speed = self._leaders(ego, idx, entries=entries)
+        accel = idm_acceleration(self.speed[idx], self.desired[idx], gaps, leader_speed, self.config.idm)
+        self.accel[idx] = accel
+        if self._decision_clock(dt):
+            self._change_lanes(ego, idx, accel)
+        self._move(dt, idx, accel)
+        gone = self.active & (self.s > self.reference.length - self.front)
+        self.active[gone] = False
+
+    def _decision_clock(self, dt: float) -> bool:
+        """True once every ``mobil.decision_period`` seconds: when lane changes are considered."""
+        self._until_decision -= dt
+        if self._until_decision > 1e-9:
+            return False
+        self._until_decision += self.config.mobil.decision_period
+        return True
+
+    def _entries(self, ego: EgoOnRoad | None):
+        """Everyone on the road by lane, sorted: (key, owner, s, speed, front, rear); owner -1 = ego.
+
+        A vehicle changing lanes is in both lanes; the ego is in every lane its
+        body overlaps.
+        """
+        idx = np.flatnonzero(self.active)
+        changing = idx[self.target[idx] != self.lane[idx]]
+        owners = np.concatenate([idx, changing])
+        lanes = np.concatenate([self.lane[idx], self.target[changing]])
+        s = self.s[owners]
+        speed = self.speed[owners]
+        front = np.full(len(owners), self.front)
+        rear = np.full(len(owners), self.rear)
+        if ego is not None:
+            edge = np.abs(self.offsets - ego.d) < 0.5 * self.lane_width + ego.half_width
+            ego_lanes = np.flatnonzero(edge)
+            owners = np.concatenate([owners, np.full(len(ego_lanes), -1)])
+            lanes = np.concatenate([lanes, ego_lanes])
+            s = np.concatenate([s, np.full(len(ego_lanes), ego.s)])
+            speed = np.concatenate([speed, np.full(len(ego_lanes), ego.speed)])
+            front = np.concatenate([front, np.full(len(ego_lanes), ego.front)])
+            rear = np.concatenate([rear, np.full(len(ego_lanes), ego.rear)])
+        key = lanes * _LANE_KEY + s
+        order = np.argsort(key, kind="stable")
+        return key[order], owners[order], s[order], speed[order], front[order], rear[order]
+
+    def _leaders(self, ego, idx, lanes=None, entries=None):
+        """Gap (m) to and speed (m/s) of the nearest vehicle ahead of each of ``idx``
+        in ``lanes`` (default: every lane it occupies)."""
+        entries = entries or self._entries(ego)
+        if lanes is not None:
+            return self._ahead(entries, idx, lanes)
+        gaps, speeds = self._ahead(entries, idx, self.lane[idx])
+        changing = self.target[idx] != self.lane[idx]
+        g2, v2 = self._ahead(entries, idx, self.target[idx])
+        closer = changing & (g2 < gaps)
+        return np.where(closer, g2, gaps), np.where(closer, v2, speeds)
+
+    def _ahead(self, entries, idx, lanes):
+        key, owner, s, speed, front, rear = entries
+        # side="right" passes over the vehicle's own entry, whose key is equal.
+        pos = np.searchsorted(key, lanes * _LANE_KEY + self.s[idx], side="right")
+        gaps = np.full(len(idx), NO_LEADER_GAP)
+        speeds = self.speed[idx].copy()
+        valid = pos < len(key)
+        p = np.minimum(pos, len(key) - 1)
+        valid &= (key[p] // _LANE_KEY).astype(int) == lanes
+        gaps = np.where(valid, s[p] - rear[p] - self.s[idx] - self.front, gaps)
+        speeds = np.where(valid, speed[p], speeds)
+        return gaps, speeds
+
+    def _behind(self, entries, s_query, lanes):
+        """(owner, gap to us, speed) of the nearest entry behind ``s_query`` in ``lanes``."""
+        key, owner, s, speed, front, rear = entries
+        pos = np.searchsorted(key, lanes * _LANE_KEY + s_query, side="left") - 1
+        p = np.maximum(pos, 0)
+        valid = (pos >= 0) & ((key[p] // _LANE_KEY).astype(int) == lanes)
+        gap = np.where(valid, s_query - self.rear - (s[p] + front[p]), NO_LEADER_GAP)
+        return np.where(valid, owner[p], -2), gap, np.where(valid, speed[p], 0.0)
+
+    def _follower_accel(self, owner, gap, leader_speed, speed, ego):
+        """IDM acceleration of the followers ``owner`` (-1 ego, -2 none) for a gap and leader speed."""
+        desired = np.where(owner >= 0, self.desired[np.maximum(owner, 0)], speed + 5.0)
+        accel = idm_acceleration(speed, desired, gap, leader_speed, self.config.idm)
+        return np.where(owner == -2, 0.0, accel)
+
+    def _change_lanes(self, ego, idx, accel) -> None:
+        """MOBIL for every settled vehicle past its cooldown; at most one change each."""
+        cfg = self.config.mobil
+        settled = (self.target[idx] == self.lane[idx]) & (self.since_change[idx] >= cfg.cooldown)
+        cand = idx[settled]
+        if len(cand) == 0:
+            return
+        entries = self._entries(ego)
+        a_self = accel[settled]
+        lane = self.lane[cand]
+        # The old follower now, and what it would see if we left.
+        of_owner, of_gap, of_speed = self._behind(entries, self.s[cand], lane)
+        a_of = self._follower_accel(of_owner, of_gap, self.speed[cand], of_speed, ego)
+        old_leader_gap, old_leader_speed = self._ahead(entries, cand, lane)
+        a_of_new = self._follower_accel(of_owner, of_gap + old_leader_gap + self.front + self.rear,
+                                        old_leader_speed, of_speed, ego)
+        best_gain = np.full(len(cand), -np.inf)
+        best_lane = lane.copy()
+        for step, bias in ((-1, -cfg.keep_right_bias), (+1, cfg.keep_right_bias)):  # left, right
+            new = lane + step
+            ok = (new >= 0) & (new < len(self.offsets))
+            new = np.clip(new, 0, len(self.offsets) - 1)
+            lead_gap, lead_speed = self._ahead(entries, cand, new)
+            nf_owner, nf_gap, nf_speed = self._behind(entries, self.s[cand], new)
+            a_self_new = idm_acceleration(self.speed[cand], self.desired[cand], lead_gap, lead_speed,
+                                          self.config.idm)
+            a_nf = self._follower_accel(nf_owner, nf_gap + lead_gap + self.front + self.rear,
+                                        lead_speed, nf_speed, ego)
+            a_nf_new = self._follower_accel(nf_owner, nf_gap, self.speed[cand], nf_speed, ego)
+            gain, safe = mobil_gain(a_self, a_self_new, a_nf, a_nf_new, a_of, a_of_new, cfg)
+            gain = gain + bias
+            room = (lead_gap > self.config.idm.min_gap) & (nf_gap > self.config.idm.min_gap)
+            better = ok & safe & room & (gain > cfg.threshold) & (gain > best_gain)
+            best_gain = np.where(better, gain, best_gain)
+            best_lane = np.where(better, new, best_lane)
+        moving = best_lane != lane
+        self.target[cand[moving]] = best_lane[moving]
+        self.since_change[cand[moving]] = 0.0
+
+    def _move(self, dt: float, idx, accel) -> None:
+        speed = self.speed[idx]
+        new_speed = np.maximum(speed + accel * dt, 0.0)
+        advance = 0.5 * (speed + new_speed) * dt  # exact for constant acceleration until a stop
+        # Arc length along a lane at offset d is (1 - k d) times the reference's.
+        k = self.reference.curvature(self.s[idx])
+        self.s[idx] += advance / np.maximum(1.0 - k * self.d[idx], 0.5)
+        self.speed[idx] = new_speed
+        # Lateral: slide towards the target lane centre at a constant rate.
+        goal = self.offsets[self.target[idx]]
+        rate = self.lane_width / self.config.mobil.duration
+        self.d[idx] += np.clip(goal - self.d[idx], -rate * dt, rate * dt)
+        arrived = (np.abs(goal - self.d[idx]) < 1e-6) & (self.target[idx] != self.lane[idx])
+        self.lane[idx[arrived]] = self.target[idx[arrived]]
+
+    def _poisson(self, dt: float, ego: EgoOnRoad) -> None:
+        cfg = self.config.poisson
+        far = self.active & (np.abs(self.s - ego.s) > cfg.remove_beyond)
+        self.active[far] = False
+        for rate, speed, at in ((cfg.slow_rate, cfg.slow_speed, ego.s + cfg.insert_ahead),
+                                (cfg.fast_rate, cfg.fast_speed, ego.s - cfg.insert_behind)):
+            for _ in range(self.rng.poisson(rate * dt)):
+                lane = int(self.rng.integers(len(self.offsets)))
+                if 0 <= at <= self.reference.length - self.front and self._free(lane, at, ego) \
+                        and (~self.active).any():
+                    self._insert(np.array([lane]), np.array([at]), np.array([speed]))
+
+    def _free(self, lane: int, s: float, ego: EgoOnRoad) -> bool:
+        """Whether a vehicle fits at (lane, s) with the spawn gap to everyone."""
+        key, owner, s_all, _, front, rear = self._entries(ego)
+        in_lane = (key // _LANE_KEY).astype(int) == lane
+        margin = self.front + self.rear + self.config.spawn_gap
+        return not np.any(in_lane & (np.abs(s_all - s) < margin))
+
+    # --- output ----------------------------------------------------------------------------------
+
+    def poses(self) -> np.ndarray:
+        """World poses [x, y, yaw] of all ``capacity`` slots, (capacity, 3); inactive rows are garbage."""
+        xy, heading = self.reference.pose_at(self.s, self.d)
+        # Heading follows the lateral slide during a lane change.
+        goal = self.offsets[self.target]
+        lateral_rate = np.sign(goal - self.d) * (self.lane_width / self.config.mobil.duration)
+        lateral_rate = np.where(np.abs(goal - self.d) > 1e-6, lateral_rate, 0.0)
+        slip = np.arctan2(lateral_rate, np.maximum(self.speed, 1.0))
+        return np.column_stack([xy, heading + slip])
+
+    def _leader_of(self, ego: EgoOnRoad, entries) -> tuple[float, float]:
+        """(gap m, speed m/s) of the nearest vehicle ahead of the ego in the lanes it
+        overlaps; (``NO_LEADER_GAP``, ego speed) if none."""
+        key, owner, s, speed, front, rear = entries
+        lanes = np.flatnonzero(np.abs(self.offsets - ego.d) < 0.5 * self.lane_width + ego.half_width)
+        ahead = (owner >= 0) & (s > ego.s) & np.isin((key // _LANE_KEY).astype(int), lanes)
+        if not ahead.any():
+            return NO_LEADER_GAP, ego.speed
+        gaps = s - rear - ego.s - ego.front
+        best = np.flatnonzero(ahead)[np.argmin(gaps[ahead])]
+        return float(gaps[best]), float(speed[best])
+
+    def ego_on_road(self, pose: np.ndarray, speed: float) -> EgoOnRoad:
+        """The ego's road coordinates from its pose [x, y, yaw] and forward speed (m/s)."""
+        s, d, _ = self.reference.project(np.asarray(pose[:2])[None])
+        return EgoOnRoad(float(s[0]), float(d[0]), float(speed), self.half_width, self.front, self.rear)
+
+
+def _spread(rng, count: int, start: float, end: float, pitch: float, blocked=None) -> np.ndarray:
+    """``count`` positions in [start, end] at least ``pitch`` apart, avoiding ``blocked``."""
+    if count == 0:
+        return np.zeros(0)
+    intervals = [(start, end)] if blocked is None else [(start, blocked[0]), (blocked[1], end)]
+    intervals = [(a, b) for a, b in intervals if b - a > pitch]
+    lengths = np.array([b - a for a, b in intervals])
+    capacity = np.floor(lengths / pitch).astype(int)
+    if capacity.sum() < count:
+        raise ValueError(f"{count} vehicles do not fit {pitch:.1f} m apart in one lane of "
+                         f"[{start:.0f}, {end:.0f}] m; lengthen the road or the spawn stretch")
+    share = np.minimum(np.round(count * lengths / lengths.sum()).astype(int), capacity)
+    while share.sum() < count:
+        share[np.argmax(capacity - share)] += 1
+    while share.sum() > count:
+        share[np.argmax(share)] -= 1
+    out = []
+    for (a, b), n in zip(intervals, share):
+        if n:
+            slack = (b - a) - n * pitch
+            offsets = np.sort(rng.uniform(0.0, slack, n))
+            out.append(a + offsets + pitch * np.arange(n) + 0.5 * pitch)
+    return np.concatenate(out) if out else np.zeros(0)
