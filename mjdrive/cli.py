@@ -36,6 +36,10 @@ def _rollout_parser(sub) -> None:
     p.add_argument("--shadows", action="store_true", help="render shadows (about 3x slower on a CPU)")
     p.add_argument("--sensors", action="store_true",
                    help="tile segmentation, depth, obstacle masks and d_obs beside the chase view")
+    p.add_argument("--traffic", type=int, default=defaults.traffic,
+                   help="other vehicles: IDM + MOBIL on the highway, routes and traffic lights in town")
+    p.add_argument("--pedestrians", type=int, default=defaults.pedestrians,
+                   help="walkers on the town's sidewalks, crossing at crosswalks")
     p.add_argument("--ground-truth", action="store_true",
                    help="with --sensors: also show d_obs computed from the poses")
 
@@ -43,7 +47,8 @@ def _rollout_parser(sub) -> None:
 def _run_rollout(args) -> int:
     config = RolloutConfig(scene=args.scene, route=args.route, seconds=args.seconds, out=args.out,
                            width=args.size[0], height=args.size[1], fps=args.fps, seed=args.seed,
-                           shadows=args.shadows, sensors=args.sensors, ground_truth=args.ground_truth)
+                           shadows=args.shadows, sensors=args.sensors, ground_truth=args.ground_truth,
+                           traffic=args.traffic, pedestrians=args.pedestrians)
     summary = run_rollout(config)
     print("\n".join(summary.lines()))
     return 0

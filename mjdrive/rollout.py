@@ -18,6 +18,7 @@ from mjdrive.render import CameraView
 from mjdrive.roads import NETWORKS
 from mjdrive.scene import CHASE_CAMERA, SceneConfig
 from mjdrive.sensors import SensorRig
+from mjdrive.traffic import HighwayTrafficConfig, PedestrianConfig, TownTrafficConfig
 from mjdrive.video import VideoWriter
 from mjdrive.visualize import sensor_tile
 from mjdrive.world import DEFAULT_CONTROL_PERIOD, World
@@ -41,6 +42,8 @@ class RolloutConfig:
     shadows: bool = False          # shadows cost 3x render time on a CPU; see docs
     sensors: bool = False          # tile depth, segmentation, masks and d_obs beside the chase view
     ground_truth: bool = False     # with sensors: also show d_obs from the poses (for checking)
+    traffic: int = 0               # other vehicles (IDM + MOBIL on the highway; lights in town)
+    pedestrians: int = 0           # walkers on the town's sidewalks
 
     def validate(self) -> None:
         if self.scene not in NETWORKS:
@@ -51,6 +54,12 @@ class RolloutConfig:
         max_fps = 1.0 / DEFAULT_CONTROL_PERIOD
         if not (np.isfinite(self.fps) and 1 <= self.fps <= max_fps):
             raise ValueError(f"fps must be in [1, {max_fps:g}] (the control rate), got {self.fps}")
+        if not (0 <= self.traffic <= 200):
+            raise ValueError(f"traffic must be in [0, 200] vehicles, got {self.traffic}")
+        if not (0 <= self.pedestrians <= 200):
+            raise ValueError(f"pedestrians must be in [0, 200], got {self.pedestrians}")
+        if self.pedestrians and self.scene != "town":
+            raise ValueError("pedestrians walk the town's sidewalks: use --scene town")
         if self.ground_truth and not self.sensors:
             raise ValueError("ground_truth shows d_obs from the poses beside the sensor panels: it needs sensors")
         for name in ("width", "height"):
@@ -126,6 +135,15 @@ class _Filmer:
             self.rig.close()
 
 
+def _traffic(config: RolloutConfig):
+    """The traffic configuration a rollout asks for, or None."""
+    if config.traffic == 0 and config.pedestrians == 0:
+        return None
+    if config.scene == "highway":
+        return HighwayTrafficConfig(vehicles=config.traffic)
+    return TownTrafficConfig(vehicles=config.traffic, pedestrians=PedestrianConfig(count=config.pedestrians))
+
+
 def run_rollout(config: RolloutConfig, progress: bool = True) -> RolloutSummary:
     """Drive ``config.route`` of ``config.scene`` and write the video to ``config.out``.
 
@@ -133,8 +151,8 @@ def run_rollout(config: RolloutConfig, progress: bool = True) -> RolloutSummary:
     unwritable path, all before rendering; an interrupted run leaves no file.
     """
     config.validate()
-    world = World(config.scene, scene_config=SceneConfig(seed=config.seed))
-    world.reset(config.route)
+    world = World(config.scene, scene_config=SceneConfig(seed=config.seed), traffic=_traffic(config))
+    world.reset(config.route, seed=config.seed)
     follower = RouteFollower(world.route, world.car.params,
                              FollowerConfig(cruise_speed=CRUISE_SPEED[config.scene]))
     summary = RolloutSummary(config.scene, world.route.name)
@@ -162,7 +180,8 @@ def run_rollout(config: RolloutConfig, progress: bool = True) -> RolloutSummary:
             summary.collisions += touching and not in_collision  # count onsets, not steps
             in_collision = touching
             summary.distance += abs(speed) * world.control_period
-            world.step(follower(world.car.pose(world.data), speed, state.s[0], world.control_period))
+            leader = world.traffic.ego_leader if world.traffic is not None else None
+            world.step(follower(world.car.pose(world.data), speed, state.s[0], world.control_period, leader))
     filmer.close()
     summary.frames = video.frames_written
     summary.sim_seconds = world.time

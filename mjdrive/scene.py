@@ -92,6 +92,7 @@ def build_scene(network: RoadNetwork, config: SceneConfig | None = None,
     _add_buildings(spec.worldbody, dressing, layout, config, rng)
     _add_trees(spec.worldbody, dressing, layout, config, rng)
     _add_poles(spec.worldbody, dressing, layout, config)
+    _add_signals(spec.worldbody, dressing, network)
     dressing.emit(spec)
     if with_ego:
         add_ego(spec)
@@ -337,7 +338,37 @@ def _add_poles(world, dressing: Dressing, layout: Layout, config: SceneConfig) -
                 count += 1
 
 
-# --- cars ---------------------------------------------------------------------------------
+# Lamp colours of a traffic light by state (red, yellow, green): RGBA.
+SIGNAL_RGBA = ((0.95, 0.1, 0.05, 1.0), (1.0, 0.75, 0.05, 1.0), (0.1, 0.9, 0.25, 1.0))
+SIGNAL_HEIGHT = 3.2  # m, the lamp's centre
+
+
+def signal_geom(index: int) -> str:
+    """Name of the lamp geom of signalised approach ``index`` (the order of mjdrive.traffic.Signals)."""
+    return f"signal/{index}"
+
+
+def _add_signals(world, dressing: Dressing, network: RoadNetwork) -> None:
+    """A pole and a lamp beside each approach of every junction with three or more arms.
+
+    Approaches are numbered over all junctions, as ``Signals`` numbers them; a
+    lamp's colour (geom_rgba) is what the world shows of that approach's light.
+    """
+    poles = dressing.builder("signal_poles", C.POLE, "pole")
+    index = 0
+    for junction in network.junctions:
+        for approach in junction.approaches:
+            if junction.signalised:
+                x, y = approach.signal
+                base = network.layout.curb_height
+                poles.cylinder([x, y, base + 0.5 * SIGNAL_HEIGHT], 0.08, 0.5 * SIGNAL_HEIGHT, sides=6)
+                world.add_geom(name=signal_geom(index), type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                               size=[0.3, 0, 0], pos=[x, y, base + SIGNAL_HEIGHT + 0.3],
+                               rgba=list(SIGNAL_RGBA[0]), userdata=[float(C.TRAFFIC_LIGHT)], **VISUAL)
+            index += 1
+
+
+# --- cars and pedestrians --------------------------------------------------------------------
 
 
 def add_ego(spec: mujoco.MjSpec, pose=(0.0, 0.0, 0.0)) -> None:
@@ -376,6 +407,19 @@ def add_mocap_car(spec: mujoco.MjSpec, name: str, pose=None, paint: int = 0) -> 
                              KINEMATIC, COLLISION_GROUP, paint)
     if pose is not None:
         body.quat = _yaw_quat(pose[2])
+
+
+def add_pedestrian(spec: mujoco.MjSpec, name: str) -> None:
+    """A kinematic walker ``{name}/body``: a 1.75 m capsule with a head, class PEDESTRIAN.
+
+    Like kinematic cars it waits at ``PARKED`` until placed and collides with the ego only.
+    """
+    body = spec.worldbody.add_body(name=f"{name}/body", mocap=True, pos=list(PARKED))
+    label = [float(C.PEDESTRIAN)]
+    body.add_geom(name=f"{name}/torso", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.2, 0.5, 0],
+                  pos=[0, 0, 0.85], rgba=[0.25, 0.3, 0.55, 1], userdata=label, **KINEMATIC)
+    body.add_geom(name=f"{name}/head", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.12, 0, 0],
+                  pos=[0, 0, 1.63], rgba=[0.85, 0.68, 0.55, 1], userdata=label, **VISUAL)
 
 
 def scene_xml(name: str, config: SceneConfig | None = None) -> str:

@@ -13,7 +13,8 @@ import mujoco
 import numpy as np
 
 from mjdrive.roads import Frenet, RoadNetwork, Route, make_network, wrap_angle
-from mjdrive.scene import EGO_PREFIX, PARKED, SceneConfig, add_mocap_car, build_scene
+from mjdrive.scene import (EGO_PREFIX, PARKED, SIGNAL_RGBA, SceneConfig, add_mocap_car, add_pedestrian,
+                           build_scene, signal_geom)
 from mjdrive.traffic import make_traffic, traffic_capacity
 from mjdrive.semantics import SemanticClass, geom_classes
 from mjdrive.vehicle import Car, Controls
@@ -46,11 +47,15 @@ class World:
                  control_period: float = DEFAULT_CONTROL_PERIOD, mocap_cars: int = 0,
                  scene_config: SceneConfig | None = None, traffic=None):
         self.network = make_network(scene) if isinstance(scene, str) else scene
+        walkers = 0
         if traffic is not None:
             mocap_cars = max(mocap_cars, traffic_capacity(traffic))
+            walkers = getattr(getattr(traffic, "pedestrians", None), "count", 0)
         spec = build_scene(self.network, scene_config)
         for i in range(mocap_cars):
             add_mocap_car(spec, f"traffic/{i}", paint=i)
+        for i in range(walkers):
+            add_pedestrian(spec, f"pedestrian/{i}")
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.car = Car(self.model, EGO_PREFIX)
@@ -78,6 +83,34 @@ class World:
         """Distance (m) from the car's origin forward to its front bumper."""
         self.traffic = None if traffic is None else make_traffic(
             self.network, traffic, len(self._mocap_ids), self.footprint)
+        self._walker_ids = np.array([self.model.body(f"pedestrian/{i}/body").mocapid[0]
+                                     for i in range(walkers)], dtype=int)
+        self._lamps = self._signal_lamps()
+
+    def _signal_lamps(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(approach indices, lamp geom ids) of the traffic lights, if traffic has signals."""
+        signals = getattr(self.traffic, "signals", None)
+        if signals is None:
+            return None
+        approaches = np.arange(len(signals.approach_junction))
+        geoms = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, signal_geom(k))
+                          for k in approaches])
+        return approaches[geoms >= 0], geoms[geoms >= 0]
+
+    def _show_town_state(self) -> None:
+        """Lamp colours from the signals, walkers at their poses."""
+        if self._lamps is not None:
+            approaches, geoms = self._lamps
+            lights = self.traffic.signals.lights(self.traffic.time)[approaches]
+            self.model.geom_rgba[geoms] = np.array(SIGNAL_RGBA)[lights]
+        if len(self._walker_ids):
+            poses = self.traffic.pedestrians.poses()
+            self.data.mocap_pos[self._walker_ids, :2] = poses[:, :2]
+            self.data.mocap_pos[self._walker_ids, 2] = self.network.layout.curb_height * \
+                ~self.network.layout.on_road(poses[:, :2])
+            half = 0.5 * poses[:, 2]
+            self.data.mocap_quat[self._walker_ids] = np.stack(
+                [np.cos(half), 0 * half, 0 * half, np.sin(half)], axis=1)
 
     def _solid_geoms_of(self, root_body: int) -> np.ndarray:
         """Ids of the collision geoms (contype bit 2) in the subtree of ``root_body``."""
@@ -112,6 +145,7 @@ class World:
             self.traffic.reset(np.array([x, y, yaw]), speed, seed)
             self._traffic_poses = self.traffic.poses()
             self._write_mocap(self._traffic_poses, self.traffic.active)
+            self._show_town_state()
             mujoco.mj_forward(self.model, self.data)
 
     def step(self, controls: Controls) -> None:
@@ -149,6 +183,7 @@ class World:
         active, end = self.traffic.active, self.traffic.poses()
         self._traffic_poses = end
         self._write_mocap(end, active)
+        self._show_town_state()
         near = np.flatnonzero(was_active & active
                               & (np.hypot(start[:, 0] - ego[0], start[:, 1] - ego[1]) < GLIDE_RADIUS))
         if len(near) == 0:

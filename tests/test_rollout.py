@@ -78,3 +78,12 @@ def test_sensor_rollout_tiles_the_sensor_panels_beside_the_chase_view(tmp_path):
     segmentation = panels[:, 20:48, :48].reshape(-1, 3).astype(int)
     assert (np.abs(segmentation - [128, 64, 128]).sum(axis=1) < 60).mean() > 0.1
     assert out.stat().st_mode & 0o044  # readable by others, like any new file (umask 022)
+
+
+def test_rollouts_with_traffic_in_both_scenes_do_not_crash_the_ego(tmp_path):
+    for scene, extra in (("town", dict(traffic=10, pedestrians=10)), ("highway", dict(traffic=20))):
+        out = tmp_path / f"{scene}.mp4"
+        summary = run_rollout(RolloutConfig(scene=scene, seconds=4.0, out=str(out), width=96, height=64,
+                                            fps=5, **extra), progress=False)
+        assert read_video(out).shape[0] == 20
+        assert summary.collisions == 0 and summary.distance > 5.0

@@ -65,6 +65,43 @@ class Layout:
 
 
 @dataclass(frozen=True)
+class Approach:
+    """One arm of a junction as traffic arrives on it.
+
+    Attributes:
+        arm: the arm's name ('E', 'N', 'W' or 'S' in the town).
+        direction: unit vector from the junction's centre out along the arm (2,).
+        incoming: id of the lane that arrives on this arm.
+        stop_back: distance (m) from the incoming lane's end back to its stop line.
+        connectors: outgoing arm name -> id of the connector lane from this arm.
+        crosswalk: the crosswalk across this arm.
+        signal: where this arm's traffic light stands, (x, y) m.
+    """
+
+    arm: str
+    direction: tuple[float, float]
+    incoming: int
+    stop_back: float
+    connectors: dict[str, int]
+    crosswalk: Rect
+    signal: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Junction:
+    """An intersection: its node, centre (m) and the arms traffic arrives on."""
+
+    node: tuple[int, int]
+    centre: tuple[float, float]
+    approaches: tuple[Approach, ...]
+
+    @property
+    def signalised(self) -> bool:
+        """Three or more arms; a two-arm corner needs no signal (its turns never cross)."""
+        return len(self.approaches) >= 3
+
+
+@dataclass(frozen=True)
 class Frenet:
     """Route-relative state of N poses; every field has shape (N,).
 
@@ -130,12 +167,17 @@ class RoadNetwork:
     """For a one-way multi-lane road: the line whose parallel offsets the lanes are."""
     lane_offsets: np.ndarray | None = None
     """With ``reference``: each lane centre's lateral offset from it (m, left positive)."""
+    junctions: list[Junction] = field(default_factory=list)
+    """Intersections, for signals and crossing pedestrians (the town's)."""
+    walkways: list[Path] = field(default_factory=list)
+    """Closed sidewalk loops pedestrians walk (the town's blocks)."""
 
     def __post_init__(self):
         # Every lane's segments side by side, for queries against all lanes at once.
         self._all_segments = Path([seg for lane in self.lanes for seg in lane.path.segments])
         self._segment_lane = np.concatenate([np.full(len(l.path.segments), l.id) for l in self.lanes])
         self._segment_half_width = 0.5 * np.array([self.lanes[i].width for i in self._segment_lane])
+        self._segment_s0 = np.concatenate([lane.path.s0 for lane in self.lanes])  # within its lane
 
     def lane(self, lane_id: int) -> Lane:
         return self.lanes[lane_id]
@@ -204,15 +246,14 @@ class RoadNetwork:
         of the pose's yaw; lane_id is -1 where no lane holds the point.
         """
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
-        best_id = np.full(len(poses), -1)
-        best_s = np.zeros(len(poses))
-        best_d = np.full(len(poses), np.inf)
-        for lane in self.lanes:
-            s, d, dist = lane.path.project(poses[:, :2])
-            aligned = np.abs(wrap_angle(poses[:, 2] - lane.path.heading(s))) < 0.5 * np.pi
-            inside = (dist - np.abs(d) <= 1e-6) & (np.abs(d) <= 0.5 * lane.width)
-            better = aligned & inside & (np.abs(d) < np.abs(best_d))
-            best_id = np.where(better, lane.id, best_id)
-            best_s = np.where(better, s, best_s)
-            best_d = np.where(better, d, best_d)
+        u, d, dist, heading = self._all_segments.offsets_per_segment(poses[:, :2])
+        inside = (dist - np.abs(d) <= 1e-6) & (np.abs(d) <= self._segment_half_width)
+        aligned = np.cos(heading - poses[:, 2:3]) > 0.0
+        score = np.where(inside & aligned, np.abs(d), np.inf)
+        best = np.argmin(score, axis=1)
+        rows = np.arange(len(poses))
+        found = np.isfinite(score[rows, best])
+        best_id = np.where(found, self._segment_lane[best], -1)
+        best_s = np.where(found, self._segment_s0[best] + u[rows, best], 0.0)
+        best_d = d[rows, best]
         return best_id, best_s, np.where(best_id >= 0, best_d, np.nan)

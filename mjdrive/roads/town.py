@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mjdrive.roads.geometry import Path, Segment
-from mjdrive.roads.network import Lane, Layout, RoadNetwork, Route
+from mjdrive.roads.network import Approach, Junction, Lane, Layout, RoadNetwork, Route
 from mjdrive.roads.shapes import Disc, Rect, Strip
 
 Node = tuple[int, int]
@@ -173,6 +173,47 @@ class _TownBuilder:
         u = np.array(other) - np.array(node)
         return next(name for name, v in ARMS.items() if np.allclose(v, np.sign(u)))
 
+    # --- junctions and walkways ---------------------------------------------------------
+
+    def junctions(self) -> list[Junction]:
+        c = self.c
+        walk_centre = self.e + 0.5 + 0.5 * c.crosswalk_width
+        stop_back = 0.5 + c.crosswalk_width + 0.5  # lane end -> crosswalk -> stop line
+        signal_out = self.e + 0.5 + c.crosswalk_width + 1.5
+        out = []
+        for node in self.nodes:
+            centre = self.position(node)
+            approaches = []
+            for arm in self.arms(node):
+                u = ARMS[arm]
+                walk = Rect(*(centre + walk_centre * u), _angle(u), c.crosswalk_width, 2 * self.h)
+                signal = centre + signal_out * u + (self.h + 0.6) * _right(-u)
+                approaches.append(Approach(
+                    arm=arm, direction=(float(u[0]), float(u[1])),
+                    incoming=self.street[(self.neighbour(node, arm), node)], stop_back=stop_back,
+                    connectors={o: self.connector[(node, arm, o)] for o in self.arms(node) if o != arm},
+                    crosswalk=walk, signal=(float(signal[0]), float(signal[1]))))
+            out.append(Junction(node, (float(centre[0]), float(centre[1])), tuple(approaches)))
+        return out
+
+    def walkways(self) -> list[Path]:
+        """The sidewalk's centre line around every block: a rounded rectangle, anticlockwise."""
+        c = self.c
+        inset = 0.5 * c.sidewalk_width
+        radius = c.corner_radius - inset
+        loops = []
+        for i in range(c.blocks_x):
+            for j in range(c.blocks_y):
+                x0, y0 = i * c.pitch + self.h, j * c.pitch + self.h
+                side = c.pitch - 2 * self.h - 2 * c.corner_radius  # straight part of each edge
+                first = Segment(x0 + c.corner_radius, y0 + inset, 0.0, side)
+                segments = [first]
+                for _ in range(4):
+                    segments.append(Segment.following(segments[-1], 0.5 * np.pi * radius, 1.0 / radius))
+                    segments.append(Segment.following(segments[-1], side))
+                loops.append(Path(segments[:-1]))
+        return loops
+
     # --- layout -----------------------------------------------------------------------
 
     def layout(self) -> Layout:
@@ -260,4 +301,5 @@ def make_town(config: TownConfig | None = None,
     builder.build_streets()
     builder.build_connectors()
     built_routes = [builder.route(name, waypoints) for name, waypoints in routes]
-    return RoadNetwork("town", builder.lanes, builder.successors, builder.layout(), built_routes)
+    return RoadNetwork("town", builder.lanes, builder.successors, builder.layout(), built_routes,
+                       junctions=builder.junctions(), walkways=builder.walkways())

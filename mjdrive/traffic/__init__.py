@@ -9,21 +9,29 @@ and ``active`` ((capacity,) bool).
 
 from mjdrive.traffic.highway import EgoOnRoad, HighwayTraffic, HighwayTrafficConfig, PoissonConfig
 from mjdrive.traffic.idm import IDMConfig, MOBILConfig, idm_acceleration
+from mjdrive.traffic.pedestrians import PedestrianConfig, Pedestrians
+from mjdrive.traffic.signals import SignalConfig, Signals
+from mjdrive.traffic.town import TownTraffic, TownTrafficConfig
 
 
 def traffic_capacity(config) -> int:
     """How many kinematic cars a traffic configuration needs at most."""
     if isinstance(config, HighwayTrafficConfig):
         return config.vehicles if config.poisson is None else max(config.vehicles, config.poisson.pool)
-    raise TypeError(f"traffic must be a HighwayTrafficConfig, got {type(config).__name__}")
+    if isinstance(config, TownTrafficConfig):
+        return config.vehicles
+    raise TypeError(f"traffic must be a HighwayTrafficConfig or TownTrafficConfig, got {type(config).__name__}")
 
 
 def make_traffic(network, config, capacity: int, footprint):
     """The traffic model for ``config`` on ``network`` with ``capacity`` kinematic cars."""
     if isinstance(config, HighwayTrafficConfig):
         return HighwayTraffic(network, config, capacity, footprint)
-    raise TypeError(f"traffic must be a HighwayTrafficConfig, got {type(config).__name__}")
+    if isinstance(config, TownTrafficConfig):
+        return TownTraffic(network, config, capacity, footprint)
+    raise TypeError(f"traffic must be a HighwayTrafficConfig or TownTrafficConfig, got {type(config).__name__}")
 
 
 __all__ = ["EgoOnRoad", "HighwayTraffic", "HighwayTrafficConfig", "IDMConfig", "MOBILConfig",
-           "PoissonConfig", "idm_acceleration", "make_traffic", "traffic_capacity"]
+           "PedestrianConfig", "Pedestrians", "PoissonConfig", "SignalConfig", "Signals", "TownTraffic", "TownTrafficConfig",
+           "idm_acceleration", "make_traffic", "traffic_capacity"]

@@ -265,6 +265,14 @@ class HighwayTraffic:
         gap = np.where(valid, s_query - self.rear - (s[p] + front[p]), NO_LEADER_GAP)
         return np.where(valid, owner[p], -2), gap, np.where(valid, speed[p], 0.0)
 
+    def _occupied(self, entries, lanes, s_query) -> np.ndarray:
+        """Whether anyone in ``lanes`` is within a car length plus the minimum gap of ``s_query``."""
+        key = entries[0]
+        reach = self.front + self.rear + self.config.idm.min_gap
+        lo = np.searchsorted(key, lanes * _LANE_KEY + s_query - reach, side="left")
+        hi = np.searchsorted(key, lanes * _LANE_KEY + s_query + reach, side="right")
+        return hi > lo
+
     def _follower_accel(self, owner, gap, leader_speed, speed, ego):
         """IDM acceleration of the followers ``owner`` (-1 ego, -2 none) for a gap and leader speed."""
         desired = np.where(owner >= 0, self.desired[np.maximum(owner, 0)], speed + 5.0)
@@ -302,13 +310,36 @@ class HighwayTraffic:
             a_nf_new = self._follower_accel(nf_owner, nf_gap, self.speed[cand], nf_speed, ego)
             gain, safe = mobil_gain(a_self, a_self_new, a_nf, a_nf_new, a_of, a_of_new, cfg)
             gain = gain + bias
-            room = (lead_gap > self.config.idm.min_gap) & (nf_gap > self.config.idm.min_gap)
+            # Room beside us (nobody overlapping, even at the same s) and safe for us
+            # too: no hard braking behind the new leader (as highway-env checks).
+            room = (~self._occupied(entries, new, self.s[cand]) & (lead_gap > self.config.idm.min_gap)
+                    & (nf_gap > self.config.idm.min_gap) & (a_self_new >= -cfg.safe_decel))
             better = ok & safe & room & (gain > cfg.threshold) & (gain > best_gain)
             best_gain = np.where(better, gain, best_gain)
             best_lane = np.where(better, new, best_lane)
-        moving = best_lane != lane
-        self.target[cand[moving]] = best_lane[moving]
-        self.since_change[cand[moving]] = 0.0
+        moving = np.flatnonzero(best_lane != lane)
+        keep = self._without_conflicts(cand[moving], best_lane[moving])
+        movers = cand[moving][keep]
+        self.target[movers] = best_lane[moving][keep]
+        self.since_change[movers] = 0.0
+
+    def _without_conflicts(self, movers: np.ndarray, lanes: np.ndarray) -> np.ndarray:
+        """Which lane-change decisions to keep, (len(movers),) bool.
+
+        Each MOBIL decision saw the road before the others; two cars moving into
+        one lane from either side at once are both kept only if they are a safe
+        distance apart (otherwise the one further ahead goes).
+        """
+        pitch = self.front + self.rear + self.config.idm.min_gap
+        keep = np.zeros(len(movers), dtype=bool)
+        for lane in np.unique(lanes):
+            group = np.flatnonzero(lanes == lane)
+            last = np.inf
+            for k in group[np.argsort(-self.s[movers[group]])]:
+                if last - self.s[movers[k]] >= pitch:
+                    keep[k] = True
+                    last = self.s[movers[k]]
+        return keep
 
     def _move(self, dt: float, idx, accel) -> None:
         speed = self.speed[idx]

@@ -58,7 +58,9 @@ def idm_acceleration(speed, desired_speed, gap, leader_speed, config: IDMConfig)
 class MOBILConfig:
     """MOBIL lane-change parameters (Kesting, Treiber, Helbing 2007)."""
 
-    politeness: float = 0.3       # p: weight of the others' gains
+    # p: weight of the others' gains. 0 as in highway-env (seed 002's simulator):
+    # with p > 0 a slow car also moves over to let a faster one by.
+    politeness: float = 0.0
     threshold: float = 0.2        # a_th (m/s^2): the least advantage worth a change
     safe_decel: float = 4.0       # b_safe (m/s^2): the most the new follower may have to brake
     keep_right_bias: float = 0.2  # a_bias (m/s^2): favours the right lane (European rules)

@@ -1,0 +1,217 @@
+"""Traffic invariants over simulated minutes: no overlaps, safe following, MOBIL,
+signals, pedestrians only on crosswalks, determinism."""
+
+import numpy as np
+import pytest
+
+import mjdrive  # noqa: F401
+from mjdrive.roads import HighwayConfig, make_highway, make_town
+from mjdrive.traffic import (EgoOnRoad, HighwayTraffic, HighwayTrafficConfig, IDMConfig, PedestrianConfig,
+                             PoissonConfig, TownTraffic, TownTrafficConfig, idm_acceleration)
+from mjdrive.traffic.pedestrians import CROSSING
+from mjdrive.traffic.signals import GREEN
+
+FOOTPRINT = np.array([[2.3, 0.9], [2.3, -0.9], [-2.2, -0.9], [-2.2, 0.9]])
+DT = 0.05
+
+
+def overlapping(poses: np.ndarray, shrink: float = 0.05) -> int:
+    """Pairs of car footprints (oriented rectangles at poses (K, 3)) that intersect (separating axes)."""
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    corners = poses[:, None, :2] + np.einsum("cj,kij->kci", FOOTPRINT * (1 - shrink),
+                                             np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], 1))
+    count = 0
+    for i in range(len(poses)):
+        near = np.flatnonzero(np.hypot(*(poses[:, :2] - poses[i, :2]).T) < 6.0)
+        for j in near[near > i]:
+            axes = np.array([[c[i], s[i]], [-s[i], c[i]], [c[j], s[j]], [-s[j], c[j]]])
+            a, b = corners[i] @ axes.T, corners[j] @ axes.T
+            if np.all((a.max(0) > b.min(0)) & (b.max(0) > a.min(0))):
+                count += 1
+    return count
+
+
+def test_idm_follower_keeps_its_minimum_gap_behind_a_braking_leader():
+    config = IDMConfig()
+    leader_s, leader_v = 60.0, 25.0
+    s, v = 0.0, 25.0
+    gaps = []
+    for _ in range(int(40 / DT)):
+        leader_v = max(leader_v - 4.0 * DT, 0.0)  # hard braking to a stop
+        leader_s += leader_v * DT
+        gap = leader_s - s - 4.5
+        a = idm_acceleration(np.array([v]), np.array([25.0]), np.array([gap]), np.array([leader_v]), config)[0]
+        v = max(v + a * DT, 0.0)
+        s += v * DT
+        gaps.append(leader_s - s - 4.5)
+    assert min(gaps) >= config.min_gap * 0.95
+    assert v < 0.1  # it came to rest behind the leader
+
+
+@pytest.fixture
+def highway():
+    network = make_highway(HighwayConfig(length=4000.0, curve_angle=0.2))
+    return network
+
+
+def test_highway_traffic_never_overlaps_over_minutes(highway):
+    traffic = HighwayTraffic(highway, HighwayTrafficConfig(vehicles=80), 80, FOOTPRINT)
+    ego = EgoOnRoad(s=200.0, d=0.0, speed=22.0)
+    traffic.spawn(ego, seed=3)
+    changes, worst = 0, 0
+    for _ in range(int(150 / DT)):  # 2.5 simulated minutes
+        ego.s += ego.speed * DT
+        before = traffic.target.copy()
+        traffic.step(DT, ego)
+        changes += int((traffic.target != before).sum())
+        a = np.flatnonzero(traffic.active)
+        same = np.abs(traffic.d[a, None] - traffic.d[None, a]) < 2 * traffic.half_width
+        close = np.abs(traffic.s[a, None] - traffic.s[None, a]) < traffic.front + traffic.rear
+        np.fill_diagonal(same, False)
+        worst = max(worst, int((same & close).sum()))
+    assert worst == 0
+    assert changes > 20  # MOBIL is at work in 80-car traffic
+
+
+def mobil_scene(highway, neighbour: bool):
+    """A car stuck behind a slow leader in the right lane; the lane to its left free or blocked."""
+    config = HighwayTrafficConfig(vehicles=0)
+    traffic = HighwayTraffic(highway, config, 3, FOOTPRINT)
+    traffic.spawn(EgoOnRoad(s=3000.0, d=4.0, speed=0.0), seed=0)
+    traffic._insert(np.array([2]), np.array([100.0]), np.array([28.0]))  # our car
+    traffic._insert(np.array([2]), np.array([130.0]), np.array([12.0]))  # slow leader
+    traffic.speed[:2] = [25.0, 12.0]
+    if neighbour:
+        traffic._insert(np.array([1]), np.array([100.0]), np.array([12.0]))  # alongside, left
+        traffic.speed[2] = 12.0
+    return traffic
+
+
+def test_mobil_overtakes_a_slow_leader_when_the_left_lane_is_free(highway):
+    traffic = mobil_scene(highway, neighbour=False)
+    for _ in range(int(4 / DT)):
+        traffic.step(DT)
+    assert traffic.target[0] == 1  # moves left to pass
+    assert traffic.target[1] == 2  # the slow car keeps right
+
+
+def test_mobil_stays_when_the_target_lane_is_occupied(highway):
+    traffic = mobil_scene(highway, neighbour=True)
+    for _ in range(int(2 / DT)):
+        traffic.step(DT)
+        traffic.s[2] = traffic.s[0]  # the neighbour stays alongside
+        traffic.speed[2] = traffic.speed[0]
+        assert traffic.target[0] == 2
+
+
+def test_poisson_mode_inserts_slow_ahead_and_fast_behind_and_removes_far(highway):
+    config = HighwayTrafficConfig(vehicles=0, poisson=PoissonConfig(slow_rate=0.5, fast_rate=0.2))
+    traffic = HighwayTraffic(highway, config, 40, FOOTPRINT)
+    ego = EgoOnRoad(s=500.0, d=0.0, speed=18.0)
+    traffic.spawn(ego, seed=5)
+    seen = set()
+    for _ in range(int(120 / DT)):
+        ego.s += ego.speed * DT
+        traffic.step(DT, ego)
+        a = np.flatnonzero(traffic.active)
+        assert np.all(np.abs(traffic.s[a] - ego.s) <= config.poisson.remove_beyond + 30.0)
+        seen |= {round(float(v), 2) for v in traffic.desired[a]}
+    assert {11.1, 22.22} <= seen
+
+
+def town_traffic(seed=0, pedestrians=0, vehicles=25):
+    town = make_town()
+    config = TownTrafficConfig(vehicles=vehicles, pedestrians=PedestrianConfig(count=pedestrians))
+    traffic = TownTraffic(town, config, vehicles, FOOTPRINT)
+    far = np.array([-100.0, -100.0, 0.0])  # the ego out of the way
+    traffic.reset(far, 0.0, seed)
+    return town, traffic, far
+
+
+def test_town_cars_never_overlap_and_stop_at_red():
+    town, traffic, ego = town_traffic(seed=1)
+
+    def to_stop_line():
+        lane = traffic.lane
+        return traffic.lane_length[lane] - traffic.stop_back[lane] - traffic.s - traffic.front
+
+    crossed_on_red, crossed = 0, 0
+    for step in range(int(180 / DT)):  # 3 simulated minutes
+        lane_before, before = traffic.lane.copy(), to_stop_line()
+        traffic.advance(DT, ego, 0.0)
+        poses = traffic.poses()[traffic.active]
+        assert overlapping(poses) == 0, f"overlap at t = {traffic.time:.1f} s"
+        signalled = traffic.lane_approach[lane_before] >= 0
+        after = np.where(traffic.lane == lane_before, to_stop_line(), -1.0)
+        over = np.flatnonzero(traffic.active & signalled & (before > 0) & (after <= 0))
+        lights = traffic.signals.lights(traffic.time - DT)
+        crossed += len(over)
+        crossed_on_red += int(np.sum(lights[traffic.lane_approach[lane_before[over]]] == 0))
+    assert crossed > 20 and crossed_on_red == 0
+    assert traffic.speed[traffic.active].mean() > 0.5  # and traffic flows
+
+
+def test_pedestrians_cross_only_at_crosswalks_during_the_walk_phase():
+    town, traffic, ego = town_traffic(seed=2, pedestrians=40, vehicles=5)
+    walks = [a.crosswalk for j in town.junctions for a in j.approaches]
+    crossings = 0
+    previous = traffic.pedestrians.mode.copy()
+    for _ in range(int(150 / DT)):
+        traffic.advance(DT, ego, 0.0)
+        walkers = traffic.pedestrians
+        xy = walkers.poses()[:, :2]
+        on_road = town.layout.on_road(xy)
+        in_walk = np.zeros(len(xy), dtype=bool)
+        for walk in walks:
+            in_walk |= walk.contains(xy)
+        assert not np.any(on_road & ~in_walk)
+        crossing = walkers.mode == CROSSING
+        started = np.flatnonzero(crossing & (previous != CROSSING))
+        walking = traffic.signals.walking(traffic.time)
+        for i in started:  # a crossing starts only in the junction's walk phase, when cars have red
+            assert walking[walkers.crossings[walkers.crossing[i]].junction]
+        crossings += len(started)
+        previous = walkers.mode.copy()
+    assert crossings > 0
+    speeds = traffic.pedestrians.speed
+    assert speeds.min() >= 1.0 and speeds.max() <= 1.5
+
+
+@pytest.mark.parametrize("make", ["highway", "town"])
+def test_same_seed_same_trajectories(make, highway):
+    def run(seed):
+        if make == "highway":
+            traffic = HighwayTraffic(highway, HighwayTrafficConfig(vehicles=40), 40, FOOTPRINT)
+            ego = EgoOnRoad(s=200.0, d=0.0, speed=20.0)
+            traffic.spawn(ego, seed=seed)
+            for _ in range(400):
+                ego.s += 1.0
+                traffic.step(DT, ego)
+        else:
+            _, traffic, ego = town_traffic(seed=seed, pedestrians=10)
+            for _ in range(400):
+                traffic.advance(DT, ego, 0.0)
+        return traffic.poses()[traffic.active]
+    np.testing.assert_array_equal(run(7), run(7))
+    assert not np.array_equal(run(7), run(8))
+
+
+def test_world_traffic_moves_kinematic_cars_and_the_ego_can_hit_them():
+    from mjdrive.semantics import SemanticClass
+    from mjdrive.vehicle import Controls
+    from mjdrive.world import World
+
+    network = make_highway(HighwayConfig(length=2000.0))
+    world = World(network, traffic=HighwayTrafficConfig(vehicles=30))
+    world.reset(route=1, s=100.0, speed=25.0, seed=4)
+    traffic = world.traffic
+    start = traffic.poses()[traffic.active].copy()
+    hit = []
+    for _ in range(200):  # full throttle, no braking: the ego runs into whoever is ahead
+        world.step(Controls(throttle=1.0))
+        hit.append(world.contacts.strongest_class)
+    moved = np.hypot(*(traffic.poses()[traffic.active][:, :2] - start[:, :2]).T)
+    assert np.median(moved) > 50.0  # traffic drove on
+    rows = world._mocap_ids[traffic.active]
+    np.testing.assert_allclose(world.data.mocap_pos[rows, :2], traffic.poses()[traffic.active][:, :2])
+    assert SemanticClass.VEHICLE in hit
