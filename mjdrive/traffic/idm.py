@@ -4,8 +4,8 @@ IDM: M. Treiber, A. Hennecke, D. Helbing, "Congested traffic states in
 empirical observations and microscopic simulations", Phys. Rev. E 62, 1805
 (2000). Parameter values: M. Treiber, A. Kesting, "Traffic Flow Dynamics"
 (Springer, 2013), Table 11.2 (highway): T = 1.0 s, s0 = 2 m, delta = 4,
-a = 1.0 m/s^2, b = 1.5 m/s^2; a comfortable-but-brisk a = 1.5 m/s^2 is used
-here so that traffic recovers speed within a 40 s episode.
+a = 1.0 m/s^2, b = 1.5 m/s^2; a = 1.5 m/s^2 is used here, between the book's
+1.0 and highway-env's comfortable 3.0.
 
 MOBIL: A. Kesting, M. Treiber, D. Helbing, "General lane-changing model
 MOBIL for car-following models", Transportation Research Record 1999, 86-94
