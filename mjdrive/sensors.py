@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from mjdrive.camera import CameraFrame, DepthSegmentationCamera
+from mjdrive.checks import check_range
 from mjdrive.scene import COLLISION_GROUP, FRONT_CAMERA
 from mjdrive.world import World
 
@@ -35,13 +36,9 @@ class SensorConfig:
 
     def validate(self) -> None:
         for name in ("camera_width", "camera_height"):
-            value = getattr(self, name)
-            if not (8 <= value <= 2048):
-                raise ValueError(f"SensorConfig.{name} must be in [8, 2048] pixels, got {value}")
-        if not (0.1 <= self.camera_fovy <= 3.0):
-            raise ValueError(f"SensorConfig.camera_fovy must be in [0.1, 3.0] rad, got {self.camera_fovy}")
-        if not (0 < self.ray_range <= 500):
-            raise ValueError(f"SensorConfig.ray_range must be in (0, 500] m, got {self.ray_range}")
+            check_range(f"SensorConfig.{name}", getattr(self, name), 8, 2048, "pixels")
+        check_range("SensorConfig.camera_fovy", self.camera_fovy, 0.1, 3.0, "rad")
+        check_range("SensorConfig.ray_range", self.ray_range, 0.5, 500.0, "m")
 
 
 @dataclass(frozen=True)

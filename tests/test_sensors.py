@@ -131,5 +131,5 @@ def test_straight_driving_raises_no_lane_events(highway):
 def test_bad_sensor_settings_name_the_field():
     with pytest.raises(ValueError, match=r"SensorConfig.camera_width must be in \[8, 2048\]"):
         SensorConfig(camera_width=4).validate()
-    with pytest.raises(ValueError, match=r"SensorConfig.camera_fovy must be in \[0.1, 3.0\] rad"):
+    with pytest.raises(ValueError, match=r"SensorConfig.camera_fovy must be in \[0.1, 3\] rad"):
         SensorConfig(camera_fovy=90.0).validate()

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mjdrive.checks import check_range
 from mjdrive.roads.geometry import Path, Segment
 from mjdrive.roads.network import Lane, Layout, RoadNetwork, Route
 from mjdrive.roads.shapes import Strip
@@ -33,17 +34,12 @@ class HighwayConfig:
     dash_gap: float = 9.0         # m
 
     def validate(self) -> None:
-        _check_range("num_lanes", self.num_lanes, 1, 8)
-        _check_range("lane_width", self.lane_width, 2.5, 5.0)
-        _check_range("curve_radius", self.curve_radius, 100.0, 1e5)
-        _check_range("curve_angle", self.curve_angle, 0.0, 1.0)
+        check_range("HighwayConfig.num_lanes", self.num_lanes, 1, 8)
+        check_range("HighwayConfig.lane_width", self.lane_width, 2.5, 5.0)
+        check_range("HighwayConfig.curve_radius", self.curve_radius, 100.0, 1e5)
+        check_range("HighwayConfig.curve_angle", self.curve_angle, 0.0, 1.0)
         min_length = 2 * self.curve_radius * self.curve_angle + 30.0
-        _check_range("length", self.length, min_length, 1e5)
-
-
-def _check_range(name: str, value: float, low: float, high: float) -> None:
-    if not (np.isfinite(value) and low <= value <= high):
-        raise ValueError(f"HighwayConfig.{name} must be in [{low}, {high}], got {value}")
+        check_range("HighwayConfig.length", self.length, min_length, 1e5)
 
 
 def reference_line(config: HighwayConfig) -> Path:

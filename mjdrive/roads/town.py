@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mjdrive.checks import check_range
 from mjdrive.roads.geometry import Path, Segment
 from mjdrive.roads.network import Approach, Junction, Lane, Layout, RoadNetwork, Route
 from mjdrive.roads.shapes import Disc, Rect, Strip
@@ -46,22 +47,17 @@ class TownConfig:
     line_width: float = 0.15       # m
 
     def validate(self) -> None:
-        _check_range("blocks_x", self.blocks_x, 3, 12)
-        _check_range("blocks_y", self.blocks_y, 3, 12)
-        _check_range("lane_width", self.lane_width, 2.5, 5.0)
-        _check_range("corner_radius", self.corner_radius, 1.0, 20.0)
+        check_range("TownConfig.blocks_x", self.blocks_x, 3, 12)
+        check_range("TownConfig.blocks_y", self.blocks_y, 3, 12)
+        check_range("TownConfig.lane_width", self.lane_width, 2.5, 5.0)
+        check_range("TownConfig.corner_radius", self.corner_radius, 1.0, 20.0)
         min_pitch = 2 * self.stop_distance + 2 * self.crosswalk_width + 10.0
-        _check_range("pitch", self.pitch, min_pitch, 500.0)
+        check_range("TownConfig.pitch", self.pitch, min_pitch, 500.0)
 
     @property
     def stop_distance(self) -> float:
         """Distance ``e`` (m) from an intersection's centre to where street lanes end."""
         return self.lane_width + self.corner_radius
-
-
-def _check_range(name: str, value: float, low: float, high: float) -> None:
-    if not (np.isfinite(value) and low <= value <= high):
-        raise ValueError(f"TownConfig.{name} must be in [{low}, {high}], got {value}")
 
 
 def _right(u: np.ndarray) -> np.ndarray:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mjdrive.checks import check_interval, check_range
 from mjdrive.roads import RoadNetwork
 from mjdrive.traffic.idm import NO_LEADER_GAP, IDMConfig, MOBILConfig, idm_acceleration, mobil_gain
 
@@ -58,12 +59,8 @@ class HighwayTrafficConfig:
     poisson: PoissonConfig | None = None           # set for seed 004's mode (then vehicles = 0)
 
     def validate(self, capacity: int) -> None:
-        if not (0 <= self.vehicles <= capacity):
-            raise ValueError(f"HighwayTrafficConfig.vehicles must be in [0, {capacity}], got {self.vehicles}")
-        low, high = self.desired_speed
-        if not (0 < low <= high <= 60):
-            raise ValueError(f"HighwayTrafficConfig.desired_speed must satisfy 0 < low <= high <= 60 m/s, "
-                             f"got {self.desired_speed}")
+        check_range("HighwayTrafficConfig.vehicles", self.vehicles, 0, capacity)
+        check_interval("HighwayTrafficConfig.desired_speed", self.desired_speed, 0.0, 60.0, "m/s")
 
 
 @dataclass

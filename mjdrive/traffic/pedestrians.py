@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mjdrive.checks import check_interval, check_range
 from mjdrive.roads import RoadNetwork
 
 WALKING, WAITING, CROSSING = 0, 1, 2
@@ -28,11 +29,9 @@ class PedestrianConfig:
     cross_probability: float = 0.5           # chance to cross at each crosswalk reached
 
     def validate(self) -> None:
-        if not (0 <= self.count <= 200):
-            raise ValueError(f"PedestrianConfig.count must be in [0, 200], got {self.count}")
-        low, high = self.speed
-        if not (0 < low <= high <= 3):
-            raise ValueError(f"PedestrianConfig.speed must satisfy 0 < low <= high <= 3 m/s, got {self.speed}")
+        check_range("PedestrianConfig.count", self.count, 0, 200)
+        check_interval("PedestrianConfig.speed", self.speed, 0.0, 3.0, "m/s")
+        check_range("PedestrianConfig.cross_probability", self.cross_probability, 0.0, 1.0)
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mjdrive.checks import check_interval, check_range
 from mjdrive.roads import RoadNetwork
 from mjdrive.traffic.idm import NO_LEADER_GAP, IDMConfig, idm_acceleration
 from mjdrive.traffic.pedestrians import PedestrianConfig, Pedestrians
@@ -40,12 +41,8 @@ class TownTrafficConfig:
     pedestrians: PedestrianConfig = field(default_factory=lambda: PedestrianConfig(count=0))
 
     def validate(self, capacity: int) -> None:
-        if not (0 <= self.vehicles <= capacity):
-            raise ValueError(f"TownTrafficConfig.vehicles must be in [0, {capacity}], got {self.vehicles}")
-        low, high = self.desired_speed
-        if not (0 < low <= high <= 20):
-            raise ValueError(f"TownTrafficConfig.desired_speed must satisfy 0 < low <= high <= 20 m/s, "
-                             f"got {self.desired_speed}")
+        check_range("TownTrafficConfig.vehicles", self.vehicles, 0, capacity)
+        check_interval("TownTrafficConfig.desired_speed", self.desired_speed, 0.0, 20.0, "m/s")
 
 
 class TownTraffic:
