@@ -12,15 +12,14 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from mjdrive.roads import Frenet, RoadNetwork, Route, make_network, wrap_angle
-from mjdrive.scene import (EGO_PREFIX, PARKED, SIGNAL_RGBA, SceneConfig, add_mocap_car, add_pedestrian,
-                           build_scene, signal_geom)
-from mjdrive.traffic import make_traffic, traffic_capacity
+from mjdrive.road_users import RoadUsers
+from mjdrive.roads import Frenet, RoadNetwork, Route, make_network
+from mjdrive.scene import EGO_PREFIX, SceneConfig, add_mocap_car, add_pedestrian, build_scene
 from mjdrive.semantics import SemanticClass, geom_classes
+from mjdrive.traffic import make_traffic, traffic_capacity
 from mjdrive.vehicle import Car, Controls
 
 DEFAULT_CONTROL_PERIOD = 0.05  # s: 20 Hz, CARLA's usual fixed_delta_seconds
-GLIDE_RADIUS = 12.0  # m: traffic this close to the ego (could touch it within a period) moves smoothly
 # Physics steps between checks of the ego's contacts: 0.01 s, well inside the
 # ~0.04 s a MuJoCo impact lasts (contact time constant 0.02 s).
 CONTACT_CHECK_STEPS = 2
@@ -69,12 +68,6 @@ class World:
         self._force = np.zeros(6)
         touch = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, EGO_PREFIX + "collision_touch")
         self._touch = int(self.model.sensor_adr[touch]) if touch >= 0 else None
-        self._mocap_ids = np.array([self.model.body(f"traffic/{i}/chassis").mocapid[0]
-                                    for i in range(mocap_cars)], dtype=int)
-        contiguous = len(self._mocap_ids) and np.all(np.diff(self._mocap_ids) == 1)
-        # A slice writes MjData's arrays in place faster than fancy indexing.
-        self._mocap_rows = (slice(self._mocap_ids[0], self._mocap_ids[-1] + 1) if contiguous
-                            else self._mocap_ids)
         self.route: Route = self.network.route(0)
         self._progress = 0.0
         self.footprint = footprint(self.model, self.car.chassis_id)
@@ -82,35 +75,10 @@ class World:
         self.ego_front = float(self.footprint[:, 0].max())
         """Distance (m) from the car's origin forward to its front bumper."""
         self.traffic = None if traffic is None else make_traffic(
-            self.network, traffic, len(self._mocap_ids), self.footprint)
-        self._walker_ids = np.array([self.model.body(f"pedestrian/{i}/body").mocapid[0]
-                                     for i in range(walkers)], dtype=int)
-        self._lamps = self._signal_lamps()
-
-    def _signal_lamps(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """(approach indices, lamp geom ids) of the traffic lights, if traffic has signals."""
+            self.network, traffic, mocap_cars, self.footprint)
         signals = getattr(self.traffic, "signals", None)
-        if signals is None:
-            return None
-        approaches = np.arange(len(signals.approach_junction))
-        geoms = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, signal_geom(k))
-                          for k in approaches])
-        return approaches[geoms >= 0], geoms[geoms >= 0]
-
-    def _show_town_state(self) -> None:
-        """Lamp colours from the signals, walkers at their poses."""
-        if self._lamps is not None:
-            approaches, geoms = self._lamps
-            lights = self.traffic.signals.lights(self.traffic.time)[approaches]
-            self.model.geom_rgba[geoms] = np.array(SIGNAL_RGBA)[lights]
-        if len(self._walker_ids):
-            poses = self.traffic.pedestrians.poses()
-            self.data.mocap_pos[self._walker_ids, :2] = poses[:, :2]
-            self.data.mocap_pos[self._walker_ids, 2] = self.network.layout.curb_height * \
-                ~self.network.layout.on_road(poses[:, :2])
-            half = 0.5 * poses[:, 2]
-            self.data.mocap_quat[self._walker_ids] = np.stack(
-                [np.cos(half), 0 * half, 0 * half, np.sin(half)], axis=1)
+        self.road_users = RoadUsers(self.model, self.data, mocap_cars, walkers,
+                                    0 if signals is None else len(signals.approach_junction))
 
     def _solid_geoms_of(self, root_body: int) -> np.ndarray:
         """Ids of the collision geoms (contype bit 2) in the subtree of ``root_body``."""
@@ -144,8 +112,7 @@ class World:
         if self.traffic is not None:
             self.traffic.reset(np.array([x, y, yaw]), speed, seed)
             self._traffic_poses = self.traffic.poses()
-            self._write_mocap(self._traffic_poses, self.traffic.active)
-            self._show_town_state()
+            self._show_traffic()
             mujoco.mj_forward(self.model, self.data)
 
     def step(self, controls: Controls) -> None:
@@ -165,32 +132,30 @@ class World:
         for steps in chunks:
             done += steps
             if glide is not None:
-                rows, start, delta = glide
-                f = done / self.n_substeps
-                yaw = start[:, 2] + f * delta[:, 2]
-                self.data.mocap_pos[rows, :2] = start[:, :2] + f * delta[:, :2]
-                self.data.mocap_quat[rows, 0] = np.cos(0.5 * yaw)
-                self.data.mocap_quat[rows, 3] = np.sin(0.5 * yaw)
+                self.road_users.glide(glide, done / self.n_substeps)
             mujoco.mj_step(self.model, self.data, nstep=int(steps))
             self._record_contacts(steps * self.model.opt.timestep)
 
     def _move_traffic(self):
-        """Advance traffic one period and write its end poses; returns the cars to
-        glide (mocap rows, start poses, pose change) or None."""
+        """Advance traffic one period and show its end state; returns the glide plan of
+        the cars near the ego (see :class:`RoadUsers`), or None."""
         was_active, start = self.traffic.active.copy(), self._traffic_poses
         ego = self.car.pose(self.data)
         self.traffic.advance(self.control_period, ego, self.car.speed(self.data))
-        active, end = self.traffic.active, self.traffic.poses()
-        self._traffic_poses = end
-        self._write_mocap(end, active)
-        self._show_town_state()
-        near = np.flatnonzero(was_active & active
-                              & (np.hypot(start[:, 0] - ego[0], start[:, 1] - ego[1]) < GLIDE_RADIUS))
-        if len(near) == 0:
-            return None
-        delta = end[near] - start[near]
-        delta[:, 2] = wrap_angle(delta[:, 2])
-        return self._mocap_ids[near], start[near], delta
+        self._traffic_poses = self.traffic.poses()
+        self._show_traffic()
+        return self.road_users.glide_plan(start, self._traffic_poses, was_active & self.traffic.active, ego[:2])
+
+    def _show_traffic(self) -> None:
+        """Write the traffic's cars, walkers and lights into the model."""
+        users, traffic = self.road_users, self.traffic
+        users.place_cars(self._traffic_poses, traffic.active)
+        signals = getattr(traffic, "signals", None)
+        if signals is not None:
+            users.show_lights(signals.lights(traffic.time))
+            walkers = traffic.pedestrians.poses()
+            layout = self.network.layout
+            users.place_walkers(walkers, layout.curb_height * ~layout.on_road(walkers[:, :2]))
 
     def _record_contacts(self, duration: float) -> None:
         """Add the ego's current obstacle contacts, held for ``duration`` s, to :attr:`contacts`."""
@@ -230,10 +195,7 @@ class World:
 
     def mocap_poses(self) -> np.ndarray:
         """Poses [x, y, yaw] of the kinematic cars, shape (mocap_cars, 3)."""
-        pos = self.data.mocap_pos[self._mocap_ids]
-        quat = self.data.mocap_quat[self._mocap_ids]
-        yaw = 2.0 * np.arctan2(quat[:, 3], quat[:, 0])
-        return np.c_[pos[:, :2], yaw]
+        return self.road_users.car_poses()
 
     def traffic_footprints(self) -> np.ndarray:
         """Footprint corners of the kinematic cars in the world (m), shape (mocap_cars, 4, 2)."""
@@ -245,24 +207,7 @@ class World:
     def set_mocap_poses(self, poses: np.ndarray, active: np.ndarray | None = None) -> None:
         """Move the kinematic cars to poses [x, y, yaw] (shape (mocap_cars, 3)); cars
         not ``active`` ((mocap_cars,) bool) wait under the ground."""
-        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
-        if len(poses) != len(self._mocap_ids):
-            raise ValueError(f"poses must have shape ({len(self._mocap_ids)}, 3), got {poses.shape}")
-        self._write_mocap(poses, np.ones(len(poses), dtype=bool) if active is None else active)
-
-    def _write_mocap(self, poses: np.ndarray, active: np.ndarray) -> None:
-        rows = self._mocap_rows
-        position = self.data.mocap_pos[rows]  # a copy for index arrays, a view for slices
-        position[:, :2] = poses[:, :2]
-        position[:, 2] = 0.0
-        position[~active] = PARKED
-        self.data.mocap_pos[rows] = position
-        quat = self.data.mocap_quat[rows]
-        half = 0.5 * poses[:, 2]
-        quat[:, 0] = np.cos(half)
-        quat[:, 3] = np.sin(half)
-        quat[:, 1:3] = 0.0
-        self.data.mocap_quat[rows] = quat
+        self.road_users.place_cars(poses, active)
 
 
 def footprint(model: mujoco.MjModel, body: int) -> np.ndarray:

@@ -212,6 +212,6 @@ def test_world_traffic_moves_kinematic_cars_and_the_ego_can_hit_them():
         hit.append(world.contacts.strongest_class)
     moved = np.hypot(*(traffic.poses()[traffic.active][:, :2] - start[:, :2]).T)
     assert np.median(moved) > 50.0  # traffic drove on
-    rows = world._mocap_ids[traffic.active]
+    rows = world.road_users.car_rows[traffic.active]
     np.testing.assert_allclose(world.data.mocap_pos[rows, :2], traffic.poses()[traffic.active][:, :2])
     assert SemanticClass.VEHICLE in hit

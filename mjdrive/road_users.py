@@ -1,0 +1,92 @@
+"""The MuJoCo side of the other road users: kinematic car and walker bodies, signal lamps.
+
+The traffic models (:mod:`mjdrive.traffic`) compute poses; this writes them
+into ``data.mocap_pos``/``mocap_quat`` and the lamps' ``geom_rgba``. Cars that
+are not active wait at ``PARKED`` under the ground. Cars near the ego glide
+to their new poses across a control period (:meth:`RoadUsers.glide`), so a
+contact with one never sees it jump.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from mjdrive.roads import wrap_angle
+from mjdrive.scene import PARKED, SIGNAL_RGBA, signal_geom
+
+GLIDE_RADIUS = 12.0  # m: traffic this close to the ego (could touch it within a period) moves smoothly
+
+
+def _yaw_quats(yaw: np.ndarray) -> np.ndarray:
+    half = 0.5 * np.asarray(yaw)
+    zero = np.zeros_like(half)
+    return np.stack([np.cos(half), zero, zero, np.sin(half)], axis=-1)
+
+
+class RoadUsers:
+    """Bodies of ``cars`` kinematic cars (``traffic/{i}/chassis``), ``walkers`` pedestrians
+    (``pedestrian/{i}/body``) and the signal lamps of a compiled model."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, cars: int, walkers: int,
+                 approaches: int = 0):
+        self.model, self.data = model, data
+        self.car_rows = np.array([model.body(f"traffic/{i}/chassis").mocapid[0] for i in range(cars)], dtype=int)
+        self.walker_rows = np.array([model.body(f"pedestrian/{i}/body").mocapid[0] for i in range(walkers)],
+                                    dtype=int)
+        # A slice writes MjData's arrays in place faster than fancy indexing.
+        contiguous = cars and np.all(np.diff(self.car_rows) == 1)
+        self._car_slice = slice(self.car_rows[0], self.car_rows[-1] + 1) if contiguous else self.car_rows
+        lamps = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, signal_geom(k))
+                          for k in range(approaches)], dtype=int)
+        self._lamp_approaches = np.flatnonzero(lamps >= 0)
+        self._lamp_geoms = lamps[lamps >= 0]
+
+    @property
+    def cars(self) -> int:
+        return len(self.car_rows)
+
+    def place_cars(self, poses: np.ndarray, active: np.ndarray | None = None) -> None:
+        """Cars to poses [x, y, yaw] ((cars, 3)); those not ``active`` wait under the ground."""
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        if len(poses) != self.cars:
+            raise ValueError(f"poses must have shape ({self.cars}, 3), got {poses.shape}")
+        active = np.ones(self.cars, dtype=bool) if active is None else active
+        position = np.zeros((self.cars, 3))
+        position[:, :2] = poses[:, :2]
+        position[~active] = PARKED
+        self.data.mocap_pos[self._car_slice] = position
+        self.data.mocap_quat[self._car_slice] = _yaw_quats(poses[:, 2])
+
+    def car_poses(self) -> np.ndarray:
+        """Poses [x, y, yaw] of the cars as the model has them, (cars, 3)."""
+        pos = self.data.mocap_pos[self.car_rows]
+        quat = self.data.mocap_quat[self.car_rows]
+        return np.column_stack([pos[:, :2], 2.0 * np.arctan2(quat[:, 3], quat[:, 0])])
+
+    def glide_plan(self, start: np.ndarray, end: np.ndarray, moving: np.ndarray, ego_xy: np.ndarray):
+        """The cars to glide from ``start`` to ``end`` poses (cars, 3) this period: those
+        ``moving`` ((cars,) bool) within ``GLIDE_RADIUS`` of the ego. None if nobody."""
+        near = np.flatnonzero(moving & (np.hypot(*(start[:, :2] - ego_xy).T) < GLIDE_RADIUS))
+        if len(near) == 0:
+            return None
+        delta = end[near] - start[near]
+        delta[:, 2] = wrap_angle(delta[:, 2])
+        return self.car_rows[near], start[near], delta
+
+    def glide(self, plan, fraction: float) -> None:
+        """Put the planned cars ``fraction`` (0..1) of the way along their pose change."""
+        rows, start, delta = plan
+        self.data.mocap_pos[rows, :2] = start[:, :2] + fraction * delta[:, :2]
+        self.data.mocap_quat[rows] = _yaw_quats(start[:, 2] + fraction * delta[:, 2])
+
+    def place_walkers(self, poses: np.ndarray, heights: np.ndarray) -> None:
+        """Walkers to poses [x, y, yaw] ((walkers, 3)) standing at ``heights`` (m)."""
+        self.data.mocap_pos[self.walker_rows, :2] = poses[:, :2]
+        self.data.mocap_pos[self.walker_rows, 2] = heights
+        self.data.mocap_quat[self.walker_rows] = _yaw_quats(poses[:, 2])
+
+    def show_lights(self, lights: np.ndarray) -> None:
+        """Lamp colours for the approaches' lights (RED/YELLOW/GREEN per approach)."""
+        if len(self._lamp_geoms):
+            self.model.geom_rgba[self._lamp_geoms] = np.array(SIGNAL_RGBA)[lights[self._lamp_approaches]]
