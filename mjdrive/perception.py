@@ -45,7 +45,7 @@ class PerceptionConfig:
     drop_opposing_lanes: bool = True
     corridor_margin: float = 0.5   # m beyond half a lane width either side of its centre
     # Seed 000 takes the mean; the 10th percentile of the pixels' distances is
-    # the default because the mean was measured 0.4-0.6 m long (a car's cabin
+    # the default because the mean was measured 0.3-0.4 m long (a car's cabin
     # stands 0.85 m behind its tail, and its side shows when seen at an angle):
     # see docs/perception.md and scripts/eval_perception.py.
     statistic: str = "p10"

@@ -4,7 +4,9 @@ The traffic models (:mod:`mjdrive.traffic`) compute poses; this writes them
 into ``data.mocap_pos``/``mocap_quat`` and the lamps' ``geom_rgba``. Cars that
 are not active wait at ``PARKED`` under the ground. Cars near the ego glide
 to their new poses across a control period (:meth:`RoadUsers.glide`), so a
-contact with one never sees it jump.
+contact with one never sees it jump; cars too far to touch the ego within a
+period are left out of collision detection (:meth:`RoadUsers.limit_contacts`),
+which takes a third off the physics step with 80 cars.
 """
 
 from __future__ import annotations
@@ -15,7 +17,11 @@ import numpy as np
 from mjdrive.roads import wrap_angle
 from mjdrive.scene import PARKED, SIGNAL_RGBA, signal_geom
 
-GLIDE_RADIUS = 12.0  # m: traffic this close to the ego (could touch it within a period) moves smoothly
+# Cars that could touch the ego within a control period: those within this
+# reach (m) plus the distance they close at up to CLOSING_SPEED (m/s) in it.
+# Only they glide, and only they are handed to MuJoCo's collision detection.
+REACH = 10.0
+CLOSING_SPEED = 40.0
 
 
 def _yaw_quats(yaw: np.ndarray) -> np.ndarray:
@@ -37,6 +43,10 @@ class RoadUsers:
         # A slice writes MjData's arrays in place faster than fancy indexing.
         contiguous = cars and np.all(np.diff(self.car_rows) == 1)
         self._car_slice = slice(self.car_rows[0], self.car_rows[-1] + 1) if contiguous else self.car_rows
+        bodies = np.array([model.body(f"traffic/{i}/chassis").id for i in range(cars)], dtype=int)
+        self._car_bodies = bodies
+        self._contype = model.body_contype[bodies].copy()
+        self._conaffinity = model.body_conaffinity[bodies].copy()
         lamps = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, signal_geom(k))
                           for k in range(approaches)], dtype=int)
         self._lamp_approaches = np.flatnonzero(lamps >= 0)
@@ -64,21 +74,39 @@ class RoadUsers:
         quat = self.data.mocap_quat[self.car_rows]
         return np.column_stack([pos[:, :2], 2.0 * np.arctan2(quat[:, 3], quat[:, 0])])
 
-    def glide_plan(self, start: np.ndarray, end: np.ndarray, moving: np.ndarray, ego_xy: np.ndarray):
+    @staticmethod
+    def reach(period: float) -> float:
+        """Distance (m) within which a car could touch the ego in a control ``period`` (s)."""
+        return REACH + CLOSING_SPEED * period
+
+    def limit_contacts(self, poses: np.ndarray, ego_xy: np.ndarray, period: float) -> None:
+        """Hand only the cars within :meth:`reach` of the ego to collision detection.
+
+        MuJoCo skips bodies whose ``body_contype`` and ``body_conaffinity`` are
+        zero in its broad phase; the per-world model makes that safe to write.
+        """
+        near = np.hypot(*(poses[:, :2] - ego_xy).T) < self.reach(period)
+        self.model.body_contype[self._car_bodies] = np.where(near, self._contype, 0)
+        self.model.body_conaffinity[self._car_bodies] = np.where(near, self._conaffinity, 0)
+
+    def glide_plan(self, start: np.ndarray, end: np.ndarray, moving: np.ndarray, ego_xy: np.ndarray,
+                   period: float):
         """The cars to glide from ``start`` to ``end`` poses (cars, 3) this period: those
-        ``moving`` ((cars,) bool) within ``GLIDE_RADIUS`` of the ego. None if nobody."""
-        near = np.flatnonzero(moving & (np.hypot(*(start[:, :2] - ego_xy).T) < GLIDE_RADIUS))
+        ``moving`` ((cars,) bool) within :meth:`reach` of the ego. None if nobody."""
+        near = np.flatnonzero(moving & (np.hypot(*(start[:, :2] - ego_xy).T) < self.reach(period)))
         if len(near) == 0:
             return None
         delta = end[near] - start[near]
         delta[:, 2] = wrap_angle(delta[:, 2])
-        return self.car_rows[near], start[near], delta
+        turning = bool(np.any(np.abs(delta[:, 2]) > 1e-6))
+        return self.car_rows[near], start[near], delta, turning
 
     def glide(self, plan, fraction: float) -> None:
         """Put the planned cars ``fraction`` (0..1) of the way along their pose change."""
-        rows, start, delta = plan
+        rows, start, delta, turning = plan
         self.data.mocap_pos[rows, :2] = start[:, :2] + fraction * delta[:, :2]
-        self.data.mocap_quat[rows] = _yaw_quats(start[:, 2] + fraction * delta[:, 2])
+        if turning:  # on straight road the end pose's heading is already written
+            self.data.mocap_quat[rows] = _yaw_quats(start[:, 2] + fraction * delta[:, 2])
 
     def place_walkers(self, poses: np.ndarray, heights: np.ndarray) -> None:
         """Walkers to poses [x, y, yaw] ((walkers, 3)) standing at ``heights`` (m)."""

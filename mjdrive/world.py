@@ -20,9 +20,9 @@ from mjdrive.traffic import make_traffic, traffic_capacity
 from mjdrive.vehicle import Car, Controls
 
 DEFAULT_CONTROL_PERIOD = 0.05  # s: 20 Hz, CARLA's usual fixed_delta_seconds
-# Physics steps between checks of the ego's contacts: 0.01 s, well inside the
+# Physics steps between checks of the ego's contacts: 0.015 s, well inside the
 # ~0.04 s a MuJoCo impact lasts (contact time constant 0.02 s).
-CONTACT_CHECK_STEPS = 2
+CONTACT_CHECK_STEPS = 3
 
 # Contacts with these classes are driving, not collisions.
 _NOT_OBSTACLES = (SemanticClass.TERRAIN, SemanticClass.ROAD, SemanticClass.LANE_MARKING)
@@ -60,6 +60,8 @@ class World:
         self.car = Car(self.model, EGO_PREFIX)
         self.n_substeps = _substeps(control_period, self.model.opt.timestep)
         self.control_period = self.n_substeps * self.model.opt.timestep
+        self._chunks = [min(CONTACT_CHECK_STEPS, self.n_substeps - k)
+                        for k in range(0, self.n_substeps, CONTACT_CHECK_STEPS)]
         self.geom_class = geom_classes(self.model)
         self._ego_solid = np.zeros(self.model.ngeom, dtype=bool)
         self._ego_solid[self._solid_geoms_of(self.car.chassis_id)] = True
@@ -113,6 +115,7 @@ class World:
             self.traffic.reset(np.array([x, y, yaw]), speed, seed)
             self._traffic_poses = self.traffic.poses()
             self._show_traffic()
+            self.road_users.limit_contacts(self._traffic_poses, np.array([x, y]), self.control_period)
             mujoco.mj_forward(self.model, self.data)
 
     def step(self, controls: Controls) -> None:
@@ -126,14 +129,13 @@ class World:
         """
         self.car.apply(self.data, controls)
         self.contacts = ContactRecord()
-        chunks = np.diff(np.r_[0:self.n_substeps:CONTACT_CHECK_STEPS, self.n_substeps])
         glide = self._move_traffic() if self.traffic is not None else None
         done = 0
-        for steps in chunks:
+        for steps in self._chunks:
             done += steps
             if glide is not None:
                 self.road_users.glide(glide, done / self.n_substeps)
-            mujoco.mj_step(self.model, self.data, nstep=int(steps))
+            mujoco.mj_step(self.model, self.data, nstep=steps)
             self._record_contacts(steps * self.model.opt.timestep)
 
     def _move_traffic(self):
@@ -144,7 +146,9 @@ class World:
         self.traffic.advance(self.control_period, ego, self.car.speed(self.data))
         self._traffic_poses = self.traffic.poses()
         self._show_traffic()
-        return self.road_users.glide_plan(start, self._traffic_poses, was_active & self.traffic.active, ego[:2])
+        self.road_users.limit_contacts(self._traffic_poses, ego[:2], self.control_period)
+        return self.road_users.glide_plan(start, self._traffic_poses, was_active & self.traffic.active,
+                                          ego[:2], self.control_period)
 
     def _show_traffic(self) -> None:
         """Write the traffic's cars, walkers and lights into the model."""

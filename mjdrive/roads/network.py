@@ -8,6 +8,7 @@ nothing of MuJoCo.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,7 +62,8 @@ class Layout:
     def on_road(self, xy) -> np.ndarray:
         """Whether each point (N, 2) is on the drivable surface; (N,) bool."""
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        return inside_any(list(self.road), xy) & ~inside_any(list(self.raised), xy)
+        on = inside_any(self.road, xy)
+        return on & ~inside_any(self.raised, xy) if self.raised else on
 
 
 @dataclass(frozen=True)
@@ -112,14 +114,21 @@ class Frenet:
         phi: heading error, pose yaw minus lane heading (rad, wrapped to
             [-pi, pi), positive when the car points left of the lane).
         lane_id: id of the route lane at ``s``.
-        on_road: whether the pose's position is on the drivable surface.
+        on_road: whether the pose's position is on the drivable surface
+            (computed when first read: a controller that needs only s, d and
+            phi does not pay for it).
     """
 
     s: np.ndarray
     d: np.ndarray
     phi: np.ndarray
     lane_id: np.ndarray
-    on_road: np.ndarray
+    xy: np.ndarray = field(repr=False)
+    layout: "Layout" = field(repr=False)
+
+    @functools.cached_property
+    def on_road(self) -> np.ndarray:
+        return self.layout.on_road(self.xy)
 
 
 class Route:
@@ -206,7 +215,7 @@ class RoadNetwork:
             hint = np.broadcast_to(np.asarray(s_hint, dtype=float), (len(poses),))
             s, d, _ = route.path.project(xy, hint - window, hint + window)
         phi = wrap_angle(poses[:, 2] - route.path.heading(s))
-        return Frenet(s, d, phi, route.lane_at(s), self.layout.on_road(xy))
+        return Frenet(s, d, phi, route.lane_at(s), xy, self.layout)
 
     def lane_directions(self, xy, yaw: float, near: tuple[float, float, float] | None = None
                         ) -> tuple[np.ndarray, np.ndarray]:

@@ -84,9 +84,11 @@ class Strip:
 Shape = Rect | Disc | Strip
 
 
-def inside_any(shapes: list[Shape], xy: np.ndarray) -> np.ndarray:
+def inside_any(shapes, xy: np.ndarray) -> np.ndarray:
     """Whether each point (N, 2) lies inside at least one of ``shapes``; (N,) bool."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    if len(shapes) == 1:
+        return shapes[0].contains(xy)
     result = np.zeros(len(xy), dtype=bool)
     for shape in shapes:
         result |= shape.contains(xy)

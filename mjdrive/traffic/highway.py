@@ -388,13 +388,17 @@ class HighwayTraffic:
         """(gap m, speed m/s) of the nearest vehicle ahead of the ego in the lanes it
         overlaps; (``NO_LEADER_GAP``, ego speed) if none."""
         key, owner, s, speed, front, rear = entries
-        lanes = np.flatnonzero(np.abs(self.offsets - ego.d) < 0.5 * self.lane_width + ego.half_width)
-        ahead = (owner >= 0) & (s > ego.s) & np.isin((key // _LANE_KEY).astype(int), lanes)
-        if not ahead.any():
-            return NO_LEADER_GAP, ego.speed
-        gaps = s - rear - ego.s - ego.front
-        best = np.flatnonzero(ahead)[np.argmin(gaps[ahead])]
-        return float(gaps[best]), float(speed[best])
+        best = (NO_LEADER_GAP, ego.speed)
+        for lane in np.flatnonzero(np.abs(self.offsets - ego.d) < 0.5 * self.lane_width + ego.half_width):
+            # the first car after the ego in this lane's run of the sorted entries
+            pos = int(np.searchsorted(key, lane * _LANE_KEY + ego.s, side="right"))
+            while pos < len(key) and key[pos] < (lane + 1) * _LANE_KEY and owner[pos] < 0:
+                pos += 1  # the ego's own entry
+            if pos < len(key) and key[pos] < (lane + 1) * _LANE_KEY:
+                gap = float(s[pos] - rear[pos] - ego.s - ego.front)
+                if gap < best[0]:
+                    best = (gap, float(speed[pos]))
+        return best
 
     def ego_on_road(self, pose: np.ndarray, speed: float) -> EgoOnRoad:
         """The ego's road coordinates from its pose [x, y, yaw] and forward speed (m/s)."""
