@@ -2,15 +2,14 @@
 
 Traffic cars are moved by writing ``data.mocap_pos``; they need no joints, and
 every geom they carry costs physics time each step (MuJoCo computes each
-geom's world pose and bounding box per step, whether it collides or not), so
+geom's world pose and bounding box per step, whether it collides or not):
 80 cars with the asset's 21 geoms each cost 2.5 times the step of the same
-cars with 4. Each kinematic car is therefore one body with:
-
-- one visual mesh made from the asset's visible geoms, coloured through a
-  tiny texture atlas (one texel per material colour; the paint texel differs
-  between the paint variants);
-- the asset's solid boxes as collision shapes in the hidden group, with the
-  kinematic contact bits (they touch the ego only).
+cars with 4, and 4 geoms cost 12 % more than 1. Each kinematic car is
+therefore one body with one geom: a mesh made from the asset's visible
+geoms, coloured through a tiny texture atlas (one texel per material colour;
+the paint texel differs between the paint variants), which is also its
+collision shape (its convex hull), with the kinematic contact bits (it
+touches the ego only).
 
 The shapes are read from ``assets/vehicles/car.xml``, so the traffic looks
 like the ego whatever the asset becomes.
@@ -34,27 +33,24 @@ PAINTS = ((0.85, 0.85, 0.88, 1), (0.15, 0.2, 0.45, 1), (0.1, 0.1, 0.1, 1), (0.55
           (0.2, 0.45, 0.3, 1), (0.9, 0.75, 0.2, 1), (0.35, 0.55, 0.8, 1), (0.45, 0.15, 0.15, 1))
 
 _VISIBLE_GROUPS = (0, 2)
-_SOLID_BIT = 2
 
 
 @functools.lru_cache(maxsize=None)
 def _asset_shapes(xml=CAR_XML):
-    """The asset's geoms at its rest pose: (visible, solid) lists of
-    (type, size (3,), position (3,), rotation (3, 3), material name)."""
+    """The asset's visible geoms at its rest pose, as a list of (type, size (3,),
+    position (3,), rotation (3, 3), material name), and its material colours by name."""
     model = mujoco.MjModel.from_xml_path(str(xml))
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    visible, solid = [], []
+    visible = []
     for g in range(model.ngeom):
         material = model.material(model.geom_matid[g]).name if model.geom_matid[g] >= 0 else ""
         shape = (int(model.geom_type[g]), model.geom_size[g].copy(), data.geom_xpos[g].copy(),
                  data.geom_xmat[g].reshape(3, 3).copy(), material)
         if model.geom_group[g] in _VISIBLE_GROUPS and model.geom_rgba[g, 3] > 0:
             visible.append(shape)
-        if model.geom_contype[g] & _SOLID_BIT and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
-            solid.append(shape)
     colours = {model.material(i).name: model.mat_rgba[i].copy() for i in range(model.nmat)}
-    return visible, solid, colours
+    return visible, colours
 
 
 class KinematicCarLook:
@@ -64,7 +60,7 @@ class KinematicCarLook:
     """
 
     def __init__(self, spec: mujoco.MjSpec):
-        visible, _, colours = _asset_shapes()
+        visible, colours = _asset_shapes()
         names = ["paint"] + sorted(n for n in colours if n != "paint")
         slot = {name: i for i, name in enumerate(names)}
         mesh = MeshBuilder()
@@ -88,23 +84,18 @@ class KinematicCarLook:
             material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = texture.name
 
 
-def add_kinematic_car(spec: mujoco.MjSpec, name: str, position, contact: dict, hidden_group: int,
+def add_kinematic_car(spec: mujoco.MjSpec, name: str, position, contact: dict,
                       paint: int = 0) -> mujoco.MjsBody:
-    """A mocap body ``{name}/chassis`` at ``position`` (3,) with the car's look and boxes.
+    """A mocap body ``{name}/chassis`` at ``position`` (3,) with one geom: the car's look.
 
-    ``contact`` gives the collision boxes' contype/conaffinity; they go in
-    ``hidden_group``. Every geom is labelled VEHICLE.
+    The same mesh is its collision shape (MuJoCo collides a mesh as its convex
+    hull: the outline of body, cabin and wheels), with the
+    contype/conaffinity of ``contact``. Labelled VEHICLE.
     """
     if spec.mesh(MESH) is None:
         KinematicCarLook(spec)
     body = spec.worldbody.add_body(name=f"{name}/chassis", mocap=True, pos=list(position))
-    label = [float(SemanticClass.VEHICLE)]
     body.add_geom(name=f"{name}/look", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=MESH,
-                  material=f"{MESH}/paint{paint % len(PAINTS)}", contype=0, conaffinity=0,
-                  group=0, userdata=label)
-    for i, (_, size, pos, rot, _) in enumerate(_asset_shapes()[1]):
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, rot.ravel())
-        body.add_geom(name=f"{name}/box{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(size),
-                      pos=list(pos), quat=list(quat), group=hidden_group, userdata=label, **contact)
+                  material=f"{MESH}/paint{paint % len(PAINTS)}", group=0,
+                  userdata=[float(SemanticClass.VEHICLE)], **contact)
     return body

@@ -397,14 +397,15 @@ PARKED = (0.0, 0.0, -50.0)
 def add_mocap_car(spec: mujoco.MjSpec, name: str, pose=None, paint: int = 0) -> None:
     """A kinematic car ``{name}/chassis`` moved through ``data.mocap_pos``/``mocap_quat``.
 
-    It has no degrees of freedom, one visual mesh and the asset's solid boxes
-    (see :mod:`mjdrive.kinematic_car`); the boxes collide with the ego only
-    (bit 3), not with the ground, buildings or other kinematic cars. ``pose``
+    It has no degrees of freedom and one geom, a mesh of the asset's look that
+    is also its collision shape (see :mod:`mjdrive.kinematic_car`); it collides
+    with the ego only (bit 3), not with the ground, buildings or other
+    kinematic cars. ``pose``
     is [x, y, yaw]; without one the car waits at ``PARKED``, which is also
     where ``mj_resetData`` puts it back.
     """
     body = add_kinematic_car(spec, name, PARKED if pose is None else (pose[0], pose[1], 0.0),
-                             KINEMATIC, COLLISION_GROUP, paint)
+                             KINEMATIC, paint)
     if pose is not None:
         body.quat = _yaw_quat(pose[2])
 

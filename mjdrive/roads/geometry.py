@@ -91,6 +91,9 @@ class _SegmentTable:
         self.turn = np.sign(self.k_safe)
         self.radius = 1.0 / np.abs(self.k_safe)
         self.half_sweep = 0.5 * self.length * np.abs(self.k_safe)
+        self.inv_k = 1.0 / self.k_safe
+        # Many paths are all lines (town lanes, straight roads): skip the arc formulas then.
+        self.all_straight = bool(self.straight.all())
 
     def subset(self, idx) -> "_SegmentTable":
         return _SegmentTable(self.x0[idx], self.y0[idx], self.h0[idx], self.k[idx], self.length[idx])
@@ -99,20 +102,29 @@ class _SegmentTable:
         """Arc length within each segment of the foot of each point (N, 2), clamped; (N, M)."""
         px, py = xy[:, 0:1], xy[:, 1:2]
         along = (px - self.x0) * self.cos0 + (py - self.y0) * self.sin0
+        if self.all_straight:
+            return np.minimum(np.maximum(along, 0.0), self.length)
         angle = np.arctan2(py - self.cy, px - self.cx)
         swept = (angle - self.start_angle) * self.turn - self.half_sweep
         swept = (swept + np.pi) % (2.0 * np.pi) - np.pi + self.half_sweep  # centred on the arc's middle
         u = np.where(self.straight, along, swept * self.radius)
         return np.minimum(np.maximum(u, 0.0), self.length)
 
-    def points(self, u, idx=slice(None)) -> tuple[np.ndarray, np.ndarray]:
-        """x and y (m) at arc lengths ``u`` along segments ``idx`` (broadcasting)."""
-        h = self.h0[idx] + self.k[idx] * u
-        straight, k_safe = self.straight[idx], self.k_safe[idx]
-        cos0, sin0 = self.cos0[idx], self.sin0[idx]
-        dx = np.where(straight, u * cos0, (np.sin(h) - sin0) / k_safe)
-        dy = np.where(straight, u * sin0, (cos0 - np.cos(h)) / k_safe)
-        return self.x0[idx] + dx, self.y0[idx] + dy
+    def points(self, u, idx=None) -> tuple[np.ndarray, np.ndarray]:
+        """x and y (m) at arc lengths ``u`` along segments ``idx`` (all if None; broadcasting)."""
+        if idx is None:
+            x0, y0, h0, k, straight, inv_k = self.x0, self.y0, self.h0, self.k, self.straight, self.inv_k
+            cos0, sin0 = self.cos0, self.sin0
+        else:
+            x0, y0, h0, k, straight, inv_k = (a[idx] for a in (self.x0, self.y0, self.h0, self.k,
+                                                                self.straight, self.inv_k))
+            cos0, sin0 = self.cos0[idx], self.sin0[idx]
+        if self.all_straight:
+            return x0 + u * cos0, y0 + u * sin0
+        h = h0 + k * u
+        dx = np.where(straight, u * cos0, (np.sin(h) - sin0) * inv_k)
+        dy = np.where(straight, u * sin0, (cos0 - np.cos(h)) * inv_k)
+        return x0 + dx, y0 + dy
 
 
 class Path:

@@ -65,14 +65,15 @@ class HighwayTrafficConfig:
 
 @dataclass
 class EgoOnRoad:
-    """The ego in road coordinates: s, d (m), speed (m/s), half width (m)."""
+    """The ego in road coordinates: s, d (m), speed (m/s), half width (m).
+
+    The ego is the same car as the traffic, so it has the traffic's length.
+    """
 
     s: float
     d: float
     speed: float
     half_width: float = 0.9
-    front: float = 2.3
-    rear: float = 2.2
 
 
 class HighwayTraffic:
@@ -96,6 +97,7 @@ class HighwayTraffic:
         self.front = float(footprint[:, 0].max())
         self.rear = float(-footprint[:, 0].min())
         self.half_width = float(footprint[:, 1].max())
+        self.length = self.front + self.rear
         n = capacity
         self.active = np.zeros(n, dtype=bool)
         self.s = np.zeros(n)
@@ -202,31 +204,26 @@ class HighwayTraffic:
         return True
 
     def _entries(self, ego: EgoOnRoad | None):
-        """Everyone on the road by lane, sorted: (key, owner, s, speed, front, rear); owner -1 = ego.
+        """Everyone on the road by lane, sorted: (key, owner, s, speed); owner -1 = ego.
 
         A vehicle changing lanes is in both lanes; the ego is in every lane its
-        body overlaps.
+        body overlaps. Everyone has the same footprint (the ego is the same car).
         """
         idx = np.flatnonzero(self.active)
         changing = idx[self.target[idx] != self.lane[idx]]
         owners = np.concatenate([idx, changing])
         lanes = np.concatenate([self.lane[idx], self.target[changing]])
-        s = self.s[owners]
-        speed = self.speed[owners]
-        front = np.full(len(owners), self.front)
-        rear = np.full(len(owners), self.rear)
+        s, speed = self.s[owners], self.speed[owners]
         if ego is not None:
-            edge = np.abs(self.offsets - ego.d) < 0.5 * self.lane_width + ego.half_width
-            ego_lanes = np.flatnonzero(edge)
-            owners = np.concatenate([owners, np.full(len(ego_lanes), -1)])
+            ego_lanes = np.flatnonzero(np.abs(self.offsets - ego.d) < 0.5 * self.lane_width + ego.half_width)
+            n = len(ego_lanes)
+            owners = np.concatenate([owners, np.full(n, -1)])
             lanes = np.concatenate([lanes, ego_lanes])
-            s = np.concatenate([s, np.full(len(ego_lanes), ego.s)])
-            speed = np.concatenate([speed, np.full(len(ego_lanes), ego.speed)])
-            front = np.concatenate([front, np.full(len(ego_lanes), ego.front)])
-            rear = np.concatenate([rear, np.full(len(ego_lanes), ego.rear)])
+            s = np.concatenate([s, np.full(n, ego.s)])
+            speed = np.concatenate([speed, np.full(n, ego.speed)])
         key = lanes * _LANE_KEY + s
         order = np.argsort(key, kind="stable")
-        return key[order], owners[order], s[order], speed[order], front[order], rear[order]
+        return key[order], owners[order], s[order], speed[order]
 
     def _leaders(self, ego, idx, lanes=None, entries=None):
         """Gap (m) to and speed (m/s) of the nearest vehicle ahead of each of ``idx``
@@ -236,36 +233,34 @@ class HighwayTraffic:
             return self._ahead(entries, idx, lanes)
         gaps, speeds = self._ahead(entries, idx, self.lane[idx])
         changing = self.target[idx] != self.lane[idx]
+        if not changing.any():
+            return gaps, speeds
         g2, v2 = self._ahead(entries, idx, self.target[idx])
         closer = changing & (g2 < gaps)
         return np.where(closer, g2, gaps), np.where(closer, v2, speeds)
 
     def _ahead(self, entries, idx, lanes):
-        key, owner, s, speed, front, rear = entries
+        key, owner, s, speed = entries
         # side="right" passes over the vehicle's own entry, whose key is equal.
         pos = np.searchsorted(key, lanes * _LANE_KEY + self.s[idx], side="right")
-        gaps = np.full(len(idx), NO_LEADER_GAP)
-        speeds = self.speed[idx].copy()
-        valid = pos < len(key)
         p = np.minimum(pos, len(key) - 1)
-        valid &= (key[p] // _LANE_KEY).astype(int) == lanes
-        gaps = np.where(valid, s[p] - rear[p] - self.s[idx] - self.front, gaps)
-        speeds = np.where(valid, speed[p], speeds)
-        return gaps, speeds
+        valid = (pos < len(key)) & ((key[p] // _LANE_KEY).astype(int) == lanes)
+        gaps = np.where(valid, s[p] - self.s[idx] - self.length, NO_LEADER_GAP)
+        return gaps, np.where(valid, speed[p], self.speed[idx])
 
     def _behind(self, entries, s_query, lanes):
         """(owner, gap to us, speed) of the nearest entry behind ``s_query`` in ``lanes``."""
-        key, owner, s, speed, front, rear = entries
+        key, owner, s, speed = entries
         pos = np.searchsorted(key, lanes * _LANE_KEY + s_query, side="left") - 1
         p = np.maximum(pos, 0)
         valid = (pos >= 0) & ((key[p] // _LANE_KEY).astype(int) == lanes)
-        gap = np.where(valid, s_query - self.rear - (s[p] + front[p]), NO_LEADER_GAP)
+        gap = np.where(valid, s_query - s[p] - self.length, NO_LEADER_GAP)
         return np.where(valid, owner[p], -2), gap, np.where(valid, speed[p], 0.0)
 
     def _occupied(self, entries, lanes, s_query) -> np.ndarray:
         """Whether anyone in ``lanes`` is within a car length plus the minimum gap of ``s_query``."""
         key = entries[0]
-        reach = self.front + self.rear + self.config.idm.min_gap
+        reach = self.length + self.config.idm.min_gap
         lo = np.searchsorted(key, lanes * _LANE_KEY + s_query - reach, side="left")
         hi = np.searchsorted(key, lanes * _LANE_KEY + s_query + reach, side="right")
         return hi > lo
@@ -290,7 +285,7 @@ class HighwayTraffic:
         of_owner, of_gap, of_speed = self._behind(entries, self.s[cand], lane)
         a_of = self._follower_accel(of_owner, of_gap, self.speed[cand], of_speed, ego)
         old_leader_gap, old_leader_speed = self._ahead(entries, cand, lane)
-        a_of_new = self._follower_accel(of_owner, of_gap + old_leader_gap + self.front + self.rear,
+        a_of_new = self._follower_accel(of_owner, of_gap + old_leader_gap + self.length,
                                         old_leader_speed, of_speed, ego)
         best_gain = np.full(len(cand), -np.inf)
         best_lane = lane.copy()
@@ -302,7 +297,7 @@ class HighwayTraffic:
             nf_owner, nf_gap, nf_speed = self._behind(entries, self.s[cand], new)
             a_self_new = idm_acceleration(self.speed[cand], self.desired[cand], lead_gap, lead_speed,
                                           self.config.idm)
-            a_nf = self._follower_accel(nf_owner, nf_gap + lead_gap + self.front + self.rear,
+            a_nf = self._follower_accel(nf_owner, nf_gap + lead_gap + self.length,
                                         lead_speed, nf_speed, ego)
             a_nf_new = self._follower_accel(nf_owner, nf_gap, self.speed[cand], nf_speed, ego)
             gain, safe = mobil_gain(a_self, a_self_new, a_nf, a_nf_new, a_of, a_of_new, cfg)
@@ -367,9 +362,9 @@ class HighwayTraffic:
 
     def _free(self, lane: int, s: float, ego: EgoOnRoad) -> bool:
         """Whether a vehicle fits at (lane, s) with the spawn gap to everyone."""
-        key, owner, s_all, _, front, rear = self._entries(ego)
+        key, owner, s_all, _ = self._entries(ego)
         in_lane = (key // _LANE_KEY).astype(int) == lane
-        margin = self.front + self.rear + self.config.spawn_gap
+        margin = self.length + self.config.spawn_gap
         return not np.any(in_lane & (np.abs(s_all - s) < margin))
 
     # --- output ----------------------------------------------------------------------------------
@@ -387,7 +382,7 @@ class HighwayTraffic:
     def _leader_of(self, ego: EgoOnRoad, entries) -> tuple[float, float]:
         """(gap m, speed m/s) of the nearest vehicle ahead of the ego in the lanes it
         overlaps; (``NO_LEADER_GAP``, ego speed) if none."""
-        key, owner, s, speed, front, rear = entries
+        key, owner, s, speed = entries
         best = (NO_LEADER_GAP, ego.speed)
         for lane in np.flatnonzero(np.abs(self.offsets - ego.d) < 0.5 * self.lane_width + ego.half_width):
             # the first car after the ego in this lane's run of the sorted entries
@@ -395,7 +390,7 @@ class HighwayTraffic:
             while pos < len(key) and key[pos] < (lane + 1) * _LANE_KEY and owner[pos] < 0:
                 pos += 1  # the ego's own entry
             if pos < len(key) and key[pos] < (lane + 1) * _LANE_KEY:
-                gap = float(s[pos] - rear[pos] - ego.s - ego.front)
+                gap = float(s[pos] - ego.s - self.length)
                 if gap < best[0]:
                     best = (gap, float(speed[pos]))
         return best
@@ -403,7 +398,7 @@ class HighwayTraffic:
     def ego_on_road(self, pose: np.ndarray, speed: float) -> EgoOnRoad:
         """The ego's road coordinates from its pose [x, y, yaw] and forward speed (m/s)."""
         s, d, _ = self.reference.project(np.asarray(pose[:2])[None])
-        return EgoOnRoad(float(s[0]), float(d[0]), float(speed), self.half_width, self.front, self.rear)
+        return EgoOnRoad(float(s[0]), float(d[0]), float(speed), self.half_width)
 
 
 def _spread(rng, count: int, start: float, end: float, pitch: float, blocked=None) -> np.ndarray:
