@@ -60,6 +60,8 @@ class RolloutConfig:
             raise ValueError(f"pedestrians must be in [0, 200], got {self.pedestrians}")
         if self.pedestrians and self.scene != "town":
             raise ValueError("pedestrians walk the town's sidewalks: use --scene town")
+        if round(self.seconds * self.fps) < 1:
+            raise ValueError(f"seconds x fps must give at least one frame, got {self.seconds} s at {self.fps} fps")
         if self.ground_truth and not self.sensors:
             raise ValueError("ground_truth shows d_obs from the poses beside the sensor panels: it needs sensors")
         for name in ("width", "height"):

@@ -107,6 +107,7 @@ class World:
         if not (np.isfinite(s) and 0.0 <= s < self.route.length):
             raise ValueError(f"s must be in [0, {self.route.length:.1f}) m on route {route}, got {s}")
         mujoco.mj_resetData(self.model, self.data)
+        self.contacts = ContactRecord()
         x, y, yaw = self.route.start_pose(s)
         self.car.apply(self.data, Controls())
         self.car.place(self.data, x, y, yaw, speed)
@@ -202,8 +203,10 @@ class World:
         return self.road_users.car_poses()
 
     def traffic_footprints(self) -> np.ndarray:
-        """Footprint corners of the kinematic cars in the world (m), shape (mocap_cars, 4, 2)."""
-        poses = self.mocap_poses()
+        """Footprint corners of the kinematic cars on the road (m), shape (K, 4, 2); cars
+        waiting under the ground are left out."""
+        placed = self.data.mocap_pos[self.road_users.car_rows, 2] > -1.0
+        poses = self.mocap_poses()[placed]
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
         rotation = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], axis=1)  # (K, 2, 2)
         return poses[:, None, :2] + np.einsum("cj,kji->kci", self.footprint, rotation)

@@ -32,6 +32,7 @@ def test_rollout_writes_the_requested_frames_and_they_show_a_scene(tmp_path):
     (["--seconds", "nan"], "seconds must be in (0, 3600]"),
     (["--fps", "60"], "fps must be in [1, 20]"),
     (["--ground-truth"], "it needs sensors"),
+    (["--seconds", "0.2", "--fps", "2"], "must give at least one frame"),
 ])
 def test_bad_arguments_fail_clearly_and_leave_nothing(tmp_path, capsys, args, message):
     out = tmp_path / "v.mp4"

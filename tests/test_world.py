@@ -70,6 +70,10 @@ def test_driving_into_a_parked_car_is_a_collision():
         classes += list(world.collisions())
     assert C.VEHICLE in classes
     assert world.car.speed(world.data) < 5.0  # the parked car stopped us
+    assert len(world.traffic_footprints()) == 1
+    world.reset(route=1, s=50.0)
+    assert len(world.collisions()) == 0  # a new episode starts without the last one's collision
+    assert len(world.traffic_footprints()) == 0  # the car waits under the ground again
 
 
 def test_bad_world_settings_are_rejected(town):

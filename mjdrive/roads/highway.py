@@ -34,7 +34,7 @@ class HighwayConfig:
     dash_gap: float = 9.0         # m
 
     def validate(self) -> None:
-        check_range("HighwayConfig.num_lanes", self.num_lanes, 1, 8)
+        check_range("HighwayConfig.num_lanes", self.num_lanes, 1, 8, integer=True)
         check_range("HighwayConfig.lane_width", self.lane_width, 2.5, 5.0)
         check_range("HighwayConfig.curve_radius", self.curve_radius, 100.0, 1e5)
         check_range("HighwayConfig.curve_angle", self.curve_angle, 0.0, 1.0)

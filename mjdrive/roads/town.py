@@ -47,10 +47,12 @@ class TownConfig:
     line_width: float = 0.15       # m
 
     def validate(self) -> None:
-        check_range("TownConfig.blocks_x", self.blocks_x, 3, 12)
-        check_range("TownConfig.blocks_y", self.blocks_y, 3, 12)
+        check_range("TownConfig.blocks_x", self.blocks_x, 3, 12, integer=True)
+        check_range("TownConfig.blocks_y", self.blocks_y, 3, 12, integer=True)
         check_range("TownConfig.lane_width", self.lane_width, 2.5, 5.0)
         check_range("TownConfig.corner_radius", self.corner_radius, 1.0, 20.0)
+        # The sidewalk's centre line rounds a corner at corner_radius - sidewalk_width / 2.
+        check_range("TownConfig.sidewalk_width", self.sidewalk_width, 0.5, 2.0 * self.corner_radius - 0.5)
         min_pitch = 2 * self.stop_distance + 2 * self.crosswalk_width + 10.0
         check_range("TownConfig.pitch", self.pitch, min_pitch, 500.0)
 

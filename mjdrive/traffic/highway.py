@@ -59,7 +59,7 @@ class HighwayTrafficConfig:
     poisson: PoissonConfig | None = None           # set for seed 004's mode (then vehicles = 0)
 
     def validate(self, capacity: int) -> None:
-        check_range("HighwayTrafficConfig.vehicles", self.vehicles, 0, capacity)
+        check_range("HighwayTrafficConfig.vehicles", self.vehicles, 0, capacity, integer=True)
         check_interval("HighwayTrafficConfig.desired_speed", self.desired_speed, 0.0, 60.0, "m/s")
 
 
@@ -131,9 +131,10 @@ class HighwayTraffic:
         self.rng = np.random.default_rng(seed)
         self.active[:] = False
         self.time = 0.0
+        self._until_decision = 0.0
         self.since_change[:] = self.config.mobil.cooldown
         lanes, s = self._spawn_slots(ego, self.config.vehicles)
-        self._insert(lanes, s, self.rng.uniform(*self.config.desired_speed, len(s)))
+        self._insert(lanes, s, self.rng.uniform(*self.config.desired_speed, len(s)), ego)
         self.ego_leader = self._leader_of(ego, self._entries(ego))
 
     def _spawn_slots(self, ego: EgoOnRoad, count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -153,7 +154,8 @@ class HighwayTraffic:
             out_lane.append(np.full(len(out_s[-1]), lane))
         return np.concatenate(out_lane).astype(int), np.concatenate(out_s)
 
-    def _insert(self, lanes: np.ndarray, s: np.ndarray, desired: np.ndarray) -> None:
+    def _insert(self, lanes: np.ndarray, s: np.ndarray, desired: np.ndarray,
+                ego: EgoOnRoad | None = None) -> None:
         free = np.flatnonzero(~self.active)[:len(s)]
         if len(free) < len(s):
             raise ValueError(f"more vehicles ({len(s)}) than free kinematic cars ({len(free)})")
@@ -162,11 +164,14 @@ class HighwayTraffic:
         self.s[free], self.d[free] = s, self.offsets[lanes]
         self.desired[free] = desired
         self.since_change[free] = self.config.mobil.cooldown
-        # Start near the equilibrium speed for each gap, so nobody brakes hard at once.
+        # Start no faster than lets each car stop behind whatever is ahead (the ego
+        # included) at its comfortable deceleration, and near the equilibrium speed.
         self.speed[free] = desired
-        gaps, leader_speed = self._leaders(None, free)
+        gaps, leader_speed = self._leaders(ego, free)
         idm = self.config.idm
-        self.speed[free] = np.clip((gaps - idm.min_gap) / idm.time_headway, 0.0, desired)
+        room = np.maximum(gaps - idm.min_gap, 0.0)
+        stoppable = np.sqrt(leader_speed ** 2 + 2.0 * idm.comfort_decel * room)
+        self.speed[free] = np.minimum.reduce([desired, stoppable, room / idm.time_headway + leader_speed])
 
     def lane_of(self, d: np.ndarray) -> np.ndarray:
         """Nearest lane index to lateral offsets ``d`` (m)."""
@@ -358,7 +363,7 @@ class HighwayTraffic:
                 lane = int(self.rng.integers(len(self.offsets)))
                 if 0 <= at <= self.reference.length - self.front and self._free(lane, at, ego) \
                         and (~self.active).any():
-                    self._insert(np.array([lane]), np.array([at]), np.array([speed]))
+                    self._insert(np.array([lane]), np.array([at]), np.array([speed]), ego)
 
     def _free(self, lane: int, s: float, ego: EgoOnRoad) -> bool:
         """Whether a vehicle fits at (lane, s) with the spawn gap to everyone."""

@@ -29,7 +29,7 @@ class PedestrianConfig:
     cross_probability: float = 0.5           # chance to cross at each crosswalk reached
 
     def validate(self) -> None:
-        check_range("PedestrianConfig.count", self.count, 0, 200)
+        check_range("PedestrianConfig.count", self.count, 0, 200, integer=True)
         check_interval("PedestrianConfig.speed", self.speed, 0.0, 3.0, "m/s")
         check_range("PedestrianConfig.cross_probability", self.cross_probability, 0.0, 1.0)
 
@@ -55,7 +55,8 @@ def find_crossings(network: RoadNetwork, tolerance: float = 0.05) -> list[Crossi
         for approach in junction.approaches:
             walk = approach.crosswalk
             across = np.array([-np.sin(walk.yaw), np.cos(walk.yaw)])
-            ends = [np.array([walk.x, walk.y]) + side * (0.5 * walk.width + 1.5) * across for side in (-1, 1)]
+            half = 0.5 * walk.width + 0.5 * network.layout.sidewalk_width  # to the sidewalks' middle
+            ends = [np.array([walk.x, walk.y]) + side * half * across for side in (-1, 1)]
             found = []
             for end in ends:
                 for k, loop in enumerate(loops):
@@ -92,6 +93,12 @@ class Pedestrians:
         self._loop_lengths = np.array([loop.length for loop in self.loops])
         self._crossing_loop = np.array([c.a for c in self.crossings], dtype=int)
         self._crossing_s = np.array([c.s_a for c in self.crossings])
+        longest = max((float(np.hypot(c.end[0] - c.start[0], c.end[1] - c.start[1])) for c in self.crossings),
+                      default=0.0)
+        slowest = config.speed[0]
+        if config.count and signals.config.walk * slowest < longest:
+            raise ValueError(f"SignalConfig.walk must be at least {longest / slowest:.1f} s for walkers at "
+                             f"{slowest} m/s to cross {longest:.1f} m, got {signals.config.walk} s")
 
     def reset(self, seed: int | None = None) -> None:
         n = self.config.count
@@ -117,11 +124,13 @@ class Pedestrians:
         """Walkers who passed a crosswalk's end this step may stop there to cross."""
         for i in walkers:
             on_loop = np.flatnonzero(self._crossing_loop == self.loop[i])
-            lo, hi = sorted((old_s[i], self.s[i]))
             length = self._loop_lengths[self.loop[i]]
-            at = self._crossing_s[on_loop]
-            passed = ((at > lo) & (at <= hi)) | ((at + length > lo) & (at + length <= hi)) | \
-                     ((at - length > lo) & (at - length <= hi))
+            at = self._crossing_s[on_loop][:, None] + np.array([-length, 0.0, length])  # wrapped copies
+            # Passed this step, not counting where the walker started (it may just have arrived there).
+            if self.direction[i] > 0:
+                passed = ((at > old_s[i]) & (at <= self.s[i])).any(axis=1)
+            else:
+                passed = ((at < old_s[i]) & (at >= self.s[i])).any(axis=1)
             for c in on_loop[passed]:
                 if self.rng.random() < self.config.cross_probability:
                     self.mode[i], self.crossing[i], self.s[i] = WAITING, c, self._crossing_s[c]

@@ -24,7 +24,7 @@ class SignalConfig:
 
     green: float = 7.0
     yellow: float = 2.0
-    walk: float = 8.0   # a 7 m crosswalk at 1 m/s, with time to start
+    walk: float = 12.0  # s: a 10 m crossing (road and two half sidewalks) at 1 m/s, with 2 s to start
 
     def validate(self) -> None:
         for name in ("green", "yellow", "walk"):

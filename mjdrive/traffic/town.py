@@ -41,7 +41,7 @@ class TownTrafficConfig:
     pedestrians: PedestrianConfig = field(default_factory=lambda: PedestrianConfig(count=0))
 
     def validate(self, capacity: int) -> None:
-        check_range("TownTrafficConfig.vehicles", self.vehicles, 0, capacity)
+        check_range("TownTrafficConfig.vehicles", self.vehicles, 0, capacity, integer=True)
         check_interval("TownTrafficConfig.desired_speed", self.desired_speed, 0.0, 20.0, "m/s")
 
 
@@ -126,6 +126,7 @@ class TownTraffic:
             self.plan[i, 0] = self.rng.choice(self._successors[lane])
             self.plan[i, 1] = self.rng.choice(self._successors[self.plan[i, 0]])
             placed += 1
+        self.ego_leader = self._ego_leader(self._entries(ego_speed), ego_speed)
 
     def _locate_ego(self, pose: np.ndarray) -> None:
         lane, s, _ = self.network.locate(np.asarray(pose, dtype=float)[None])
@@ -226,8 +227,11 @@ class TownTraffic:
         state = np.where(has_light, lights[np.maximum(approach, 0)], GREEN)
         to_line = self.lane_length[self.lane[idx]] - self.stop_back[self.lane[idx]] - self.s[idx] - self.front
         speed = self.speed[idx]
+        # On yellow a car stops if it can at its comfortable deceleration; on red if
+        # it can at all (a car already too close to stop goes on, as drivers do).
         can_stop = to_line > speed ** 2 / (2.0 * self.config.idm.comfort_decel)
-        stop = (state != GREEN) & (to_line > -0.5) & ((state != YELLOW) | can_stop)
+        can_stop_at_all = to_line > speed ** 2 / (2.0 * self.config.idm.max_decel)
+        stop = (state != GREEN) & np.where(state == YELLOW, can_stop, can_stop_at_all)
         closer = stop & (to_line < gap)
         return np.where(closer, np.maximum(to_line, 0.0), gap), np.where(closer, 0.0, leader_speed)
 
