@@ -49,11 +49,6 @@ ABS_MARGIN = 0.95
 # place() starts the car there so it does not drop and bounce.
 STATIC_SINK = 9e-4
 
-# Geom groups used by car.xml: body boxes 0, visual-only 2, tyre spheres 3; sites 4.
-VISUAL_GROUPS = (0, 2)
-COLLISION_ONLY_GROUP = 3
-SITE_GROUP = 4
-
 WHEELS = ("front_left", "front_right", "rear_left", "rear_right")
 
 _RANGES = {"throttle": (0.0, 1.0), "steer": (-1.0, 1.0), "brake": (0.0, 1.0)}

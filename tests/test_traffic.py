@@ -9,7 +9,6 @@ from mjdrive.roads import HighwayConfig, make_highway, make_town
 from mjdrive.traffic import (EgoOnRoad, HighwayTraffic, HighwayTrafficConfig, IDMConfig, PedestrianConfig,
                              PoissonConfig, TownTraffic, TownTrafficConfig, idm_acceleration)
 from mjdrive.traffic.pedestrians import CROSSING
-from mjdrive.traffic.signals import GREEN
 
 FOOTPRINT = np.array([[2.3, 0.9], [2.3, -0.9], [-2.2, -0.9], [-2.2, 0.9]])
 DT = 0.05

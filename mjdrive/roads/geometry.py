@@ -252,10 +252,6 @@ class Path:
         d = np.cos(heading) * dy - np.sin(heading) * dx
         return u, d, np.hypot(dx, dy), heading
 
-    def _local_arclength(self, xy: np.ndarray) -> np.ndarray:
-        """Arc length within each segment of the foot of each point, clamped; (N, M)."""
-        return self._table.arclength(xy)
-
     # --- derived paths ------------------------------------------------------------------
 
     def offset(self, d: float) -> "Path":
