@@ -98,17 +98,22 @@ class RolloutSummary:
         ]
 
 
-def _overlay(frame: np.ndarray, text: str) -> np.ndarray:
-    """Draw one status line at the top-left of an RGB frame (in place)."""
+def overlay(frame: np.ndarray, text: str) -> np.ndarray:
+    """Draw status lines (separated by newlines) at the top-left of an RGB frame (in place)."""
     scale = max(0.4, frame.shape[0] / 720)
-    origin = (int(10 * scale), int(28 * scale))
-    cv2.putText(frame, text, origin, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA)
-    cv2.putText(frame, text, origin, cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 1, cv2.LINE_AA)
+    lines = text.splitlines()
+    step = int(40 * scale)
+    width = max(cv2.getTextSize(line, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)[0][0] for line in lines)
+    box = frame[:step * len(lines) + int(12 * scale), :width + int(20 * scale)]
+    box[:] = box // 3  # darken behind the text so it reads on any background
+    for i, line in enumerate(lines):
+        origin = (int(10 * scale), int(28 * scale) + step * i)
+        cv2.putText(frame, line, origin, cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 1, cv2.LINE_AA)
     return frame
 
 
-class _Filmer:
-    """Renders one video frame: the chase view, and with sensors the tiled panels."""
+class Filmer:
+    """Renders one video frame of ``world``: the chase view, and with sensors the tiled panels."""
 
     def __init__(self, world: World, config: RolloutConfig):
         self.world = world
@@ -119,7 +124,7 @@ class _Filmer:
         self.size = (config.width + (config.height if config.sensors else 0), config.height)
 
     def frame(self, text: str) -> np.ndarray:
-        chase = _overlay(self.camera.render(self.world.data), text)
+        chase = overlay(self.camera.render(self.world.data), text)
         if self.rig is None:
             return chase
         world = self.world
@@ -161,7 +166,7 @@ def run_rollout(config: RolloutConfig, progress: bool = True) -> RolloutSummary:
     frame_period = 1.0 / config.fps
     total_frames = int(round(config.seconds * config.fps))
     abs_d, abs_phi, in_collision = [], [], False
-    filmer = _Filmer(world, config)
+    filmer = Filmer(world, config)
     with VideoWriter(config.out, config.fps, filmer.size) as video, \
             tqdm(total=total_frames, desc="rendering", unit="frame", disable=not progress) as bar:
         next_frame = 0.0

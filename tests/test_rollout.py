@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import mjdrive  # noqa: F401
-from mjdrive.cli import main
+from agents.cli import main
 from mjdrive.rollout import RolloutConfig, run_rollout
 from mjdrive.video import read_video
 

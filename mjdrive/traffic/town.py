@@ -212,12 +212,21 @@ class TownTraffic:
                 gap = float(self.lane_length[lane] - s + so - length)
                 if ok and gap < best[0]:
                     best = (gap, float(vo))
-        approach = self.lane_approach[lane]
-        if approach >= 0 and self.signals.lights(self.time)[approach] != GREEN:
-            to_line = float(self.lane_length[lane] - self.stop_back[lane] - s - self.front)
-            if -0.5 < to_line < best[0]:
-                best = (max(to_line, 0.0), 0.0)
+        to_line = self.ego_stop_line()
+        if to_line < best[0]:
+            best = (to_line, 0.0)
         return best
+
+    def ego_stop_line(self) -> float:
+        """Gap (m) from the ego's front bumper to the stop line ahead when its light
+        is not green, else ``NO_LEADER_GAP``: the map and signal state, as CARLA's
+        ``get_traffic_light_state`` and waypoints give a driving stack."""
+        lane = self._ego_lane
+        approach = self.lane_approach[lane] if lane >= 0 else -1
+        if approach < 0 or self.signals.lights(self.time)[approach] == GREEN:
+            return NO_LEADER_GAP
+        to_line = float(self.lane_length[lane] - self.stop_back[lane] - self._ego_s - self.front)
+        return max(to_line, 0.0) if to_line > -0.5 else NO_LEADER_GAP
 
     def _obey_signals(self, idx, gap, leader_speed):
         """A red light, or a yellow one the car can stop for, is a standing leader at the stop line."""

@@ -1,0 +1,131 @@
+"""Training configs: one per task, with seed 000's Table II values as defaults.
+
+Seed 000, Table II (both models): learning rate 0.0001, 100 episodes, batch
+size 32, discount 0.99, epsilon 0.7, replay memory 500000. The paper gives
+one epsilon; here it is the start of a linear decay (to ``eps_end`` over
+``eps_decay_frames``), as DQN implementations do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from mjdrive.checks import check_range
+from mjdrive.configs import override
+from mjdrive.tasks import BrakingConfig, DrivingConfig
+
+ALGORITHMS = ("dqn", "ddqn")
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """The learner (seed 000 Table II where it gives a value)."""
+
+    lr: float = 1e-4                       # Table II
+    batch_size: int = 32                   # Table II
+    gamma: float = 0.99                    # Table II
+    eps_init: float = 0.7                  # Table II
+    eps_end: float = 0.05
+    eps_decay_frames: int = 20_000         # frames of linear decay from eps_init to eps_end
+    buffer_size: int = 500_000             # Table II
+    hidden: tuple[int, ...] = (64, 64)     # MLP widths
+    target_update_interval: int = 500      # gradient steps between hard target updates
+    max_grad_norm: float = 10.0
+    loss: str = "smooth_l1"                # "l2" or "smooth_l1" (Huber): rewards reach -400
+    reward_scale: float = 0.01             # the learner sees reward x this (the policy's optimum is unchanged)
+
+    def validate(self) -> None:
+        check_range("dqn.lr", self.lr, 1e-7, 1.0)
+        check_range("dqn.batch_size", self.batch_size, 1, 65536, integer=True)
+        check_range("dqn.gamma", self.gamma, 0.0, 1.0)
+        check_range("dqn.eps_init", self.eps_init, 0.0, 1.0)
+        check_range("dqn.eps_end", self.eps_end, 0.0, 1.0)
+        check_range("dqn.eps_decay_frames", self.eps_decay_frames, 1, 10**9, integer=True)
+        check_range("dqn.buffer_size", self.buffer_size, 1, 10**8, integer=True)
+        check_range("dqn.reward_scale", self.reward_scale, 1e-6, 1e3)
+        check_range("dqn.target_update_interval", self.target_update_interval, 1, 10**7, integer=True)
+        if self.loss not in ("l2", "smooth_l1"):
+            raise ValueError(f"dqn.loss must be 'l2' or 'smooth_l1', got {self.loss!r}")
+        if not self.hidden or any(not (1 <= h <= 4096) for h in self.hidden):
+            raise ValueError(f"dqn.hidden must be widths in [1, 4096], got {self.hidden!r}")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """How long to train, how the data is collected, how often to evaluate and save."""
+
+    episodes: int = 100                    # Table II: training stops after this many episodes ...
+    frames: int = 0                        # ... or this many frames, if > 0 (--frames)
+    num_worlds: int = 4                    # worlds stepped together in one process
+    frames_per_batch: int = 16             # collected between bursts of updates
+    updates_per_batch: int = 4             # gradient steps per batch (one per 4 frames)
+    init_random_frames: int = 1024         # uniform-random actions before learning starts
+    eval_interval: int = 5000              # frames between greedy evaluations
+    eval_episodes: int = 8
+    checkpoint_interval: int = 10000       # frames between checkpoints
+    threads: int = 1                       # torch threads: 2 were measured ~12x slower on 2 cores
+
+    def validate(self) -> None:
+        check_range("run.episodes", self.episodes, 1, 10**7, integer=True)
+        check_range("run.frames", self.frames, 0, 10**9, integer=True)
+        check_range("run.num_worlds", self.num_worlds, 1, 64, integer=True)
+        check_range("run.frames_per_batch", self.frames_per_batch, 1, 10**6, integer=True)
+        if self.frames_per_batch % self.num_worlds:
+            raise ValueError(f"run.frames_per_batch ({self.frames_per_batch}) must be a multiple of "
+                             f"run.num_worlds ({self.num_worlds})")
+        check_range("run.updates_per_batch", self.updates_per_batch, 0, 10**4, integer=True)
+        check_range("run.init_random_frames", self.init_random_frames, 0, 10**8, integer=True)
+        check_range("run.eval_interval", self.eval_interval, 1, 10**9, integer=True)
+        check_range("run.eval_episodes", self.eval_episodes, 1, 10**5, integer=True)
+        check_range("run.checkpoint_interval", self.checkpoint_interval, 1, 10**9, integer=True)
+        check_range("run.threads", self.threads, 1, 256, integer=True)
+
+
+@dataclass(frozen=True)
+class BrakingTrainConfig:
+    """Training the braking policy (seed 000 IV.D.a).
+
+    Two of Table II's values change, each for a measured reason (docs/results.md):
+    100 episodes (about 2k decisions) left the greedy policy colliding in every
+    evaluation, so training runs for 80k frames (at 40k, 19 % of placements
+    still ended standing just beyond 8 m); at a learning rate of 1e-4 it had
+    not learned to stop after 40k frames, at 5e-4 it had.
+    """
+
+    task: BrakingConfig = field(default_factory=BrakingConfig)
+    dqn: DQNConfig = field(default_factory=lambda: DQNConfig(lr=5e-4))
+    run: RunConfig = field(default_factory=lambda: RunConfig(frames=80_000, eval_episodes=20))
+
+    def validate(self) -> None:
+        self.task.validate()
+        self.dqn.validate()
+        self.run.validate()
+
+
+@dataclass(frozen=True)
+class DrivingTrainConfig:
+    """Training the driving policy (seed 000 IV.D.b), with Table II's values except its length:
+    100 episodes took anywhere from 40k to 93k frames in our runs (early episodes that leave
+    the road are short), so the budget is 100k frames, about Table II's 100 episodes of a
+    policy that completes its routes. At a learning rate of 5e-4 the evaluations swung
+    between 100 % and 25 % success from one checkpoint to the next; at 1e-4 less so."""
+
+    task: DrivingConfig = field(default_factory=DrivingConfig)
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+    run: RunConfig = field(default_factory=lambda: RunConfig(frames=100_000, eval_episodes=8, eval_interval=10_000))
+
+    def validate(self) -> None:
+        self.task.validate()
+        self.dqn.validate()
+        self.run.validate()
+
+
+TRAIN_CONFIGS = {"braking": BrakingTrainConfig, "driving": DrivingTrainConfig}
+
+
+def train_config(task: str, overrides: dict[str, str] | None = None):
+    """A fresh training config for ``task`` with dotted ``overrides`` applied."""
+    if task not in TRAIN_CONFIGS:
+        raise ValueError(f"task must be one of {sorted(TRAIN_CONFIGS)}, got {task!r}")
+    config = TRAIN_CONFIGS[task]()
+    return override(config, overrides or {})

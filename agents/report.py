@@ -1,0 +1,108 @@
+"""Seed 000's Table 3 and Figs. 4a, 5a and 7-14 from evaluation and training records.
+
+Tables are printed as Markdown; figures are PNG files written atomically.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import numpy as np
+
+from agents.evaluate import Episode, Summary
+from mjdrive.files import write_bytes_atomically
+
+
+def table(rows: list[tuple[str, Summary]], task: str) -> str:
+    """Markdown table, one row per (label, summary)."""
+    if task == "braking":
+        lines = ["| set | runs | stopped, no collision | collisions | median final gap (m) | mean return |",
+                 "|---|---|---|---|---|---|"]
+        for label, s in rows:
+            lines.append(f"| {label} | {s.runs} | {100 * s.success:.0f} % | {100 * s.collisions:.0f} % | "
+                         f"{s.median_final_gap:.2f} | {s.mean_return:.0f} |")
+        return "\n".join(lines)
+    lines = ["| route | runs | success | collisions | mean abs d (m) | mean abs phi (deg) | mean return |",
+             "|---|---|---|---|---|---|---|"]
+    for label, s in rows:
+        lines.append(f"| {label} | {s.runs} | {100 * s.success:.0f} % | {100 * s.collisions:.0f} % | "
+                     f"{s.mean_abs_d:.3f} | {np.degrees(s.mean_abs_phi):.2f} | {s.mean_return:.0f} |")
+    return "\n".join(lines)
+
+
+def _figure(width: float = 6.4, height: float = 4.0):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt, plt.figure(figsize=(width, height), dpi=110)
+
+
+def _save(plt, figure, path: Path) -> None:
+    buffer = io.BytesIO()
+    figure.tight_layout()
+    figure.savefig(buffer, format="png")
+    plt.close(figure)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_bytes_atomically(path, buffer.getvalue())
+
+
+def plot_trajectory(path: Path, route, episodes: list[Episode], title: str) -> None:
+    """Actual (x, y) of each run against the route's centre line (seed 000 Figs. 7-9)."""
+    plt, fig = _figure(5.5, 5.5)
+    ax = fig.add_subplot(1, 1, 1)
+    s = np.linspace(0.0, route.length, 600)
+    desired = route.path.position(s)
+    ax.plot(desired[:, 0], desired[:, 1], color="black", lw=3, alpha=0.35, label="desired")
+    for k, e in enumerate(episodes):
+        ax.plot(e.trace["x"], e.trace["y"], lw=0.8, color="tab:blue", label="actual" if k == 0 else None)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.legend(loc="best")
+    _save(plt, fig, path)
+
+
+def plot_d_phi(path: Path, episodes: list[Episode], period: float, title: str) -> None:
+    """d(t) and phi(t) of each run (seed 000 Figs. 10-14)."""
+    plt, fig = _figure(6.4, 5.0)
+    ax_d, ax_phi = fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2)
+    for e in episodes:
+        t = period * np.arange(1, e.length + 1)
+        ax_d.plot(t, e.trace["d"], lw=0.6, color="tab:blue", alpha=0.6)
+        ax_phi.plot(t, np.degrees(e.trace["phi"]), lw=0.6, color="tab:red", alpha=0.6)
+    ax_d.set_ylabel("d (m)")
+    ax_phi.set_ylabel("phi (deg)")
+    ax_phi.set_xlabel("t (s)")
+    ax_d.set_title(title)
+    for ax in (ax_d, ax_phi):
+        ax.axhline(0.0, color="black", lw=0.5)
+        ax.grid(alpha=0.3)
+    _save(plt, fig, path)
+
+
+def read_csv(path: Path) -> list[dict[str, float]]:
+    with open(path, newline="") as f:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def plot_training(path: Path, runs: dict[str, Path], title: str) -> None:
+    """Episode return against episodes for each run's ``train.csv`` (seed 000 Figs. 4a, 5a)."""
+    plt, fig = _figure()
+    ax = fig.add_subplot(1, 1, 1)
+    for label, csv_path in runs.items():
+        rows = read_csv(csv_path)
+        if not rows:
+            continue
+        ax.plot([r["episodes"] for r in rows], [r["mean_return_20"] for r in rows], lw=1.0, label=label)
+    ax.set_yscale("symlog", linthresh=100.0)  # early returns reach -10^4; late ones sit near +10^2
+    ax.set_xlabel("episodes")
+    ax.set_ylabel("episode return (mean of the last 20)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=7)
+    _save(plt, fig, path)

@@ -1,0 +1,146 @@
+"""torchrl environments over mjdrive's tasks: several worlds batched in one process.
+
+:class:`TaskEnv` is a native ``EnvBase`` with ``batch_size=[B]``: it steps B
+task instances (each its own MuJoCo world) in turn. On a 2-core machine one
+process with several worlds beats several processes; on bigger machines
+``ParallelEnv`` serves copies built by the picklable :class:`TaskFactory`.
+
+Keys: one observation per task key (``braking_observation``,
+``driving_observation``), ``action`` (an index into the task's actions),
+``reward``, ``done``/``terminated``/``truncated``, and ``info`` (what each
+step did: ``reason``, speed, d, ... as floats) for evaluation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from mjdrive.tasks import make_task
+
+
+@dataclass(frozen=True)
+class TaskFactory:
+    """Builds one task: picklable, so worker processes can call it."""
+
+    name: str
+    config: Any = None
+
+    def __call__(self):
+        return make_task(self.name, self.config)
+
+
+class TaskEnv(EnvBase):
+    """``num_worlds`` instances of one task as a batched torchrl environment.
+
+    Each episode's randomness comes from a seed drawn from the environment's
+    generator (set by :meth:`set_seed`), so a seeded environment replays the
+    same episodes.
+    """
+
+    def __init__(self, factory: TaskFactory, num_worlds: int = 1, seed: int = 0):
+        if not (isinstance(num_worlds, int) and 1 <= num_worlds <= 64):
+            raise ValueError(f"num_worlds must be an integer in [1, 64], got {num_worlds!r}")
+        super().__init__(batch_size=torch.Size([num_worlds]), device="cpu")
+        self.factory = factory
+        self.tasks = [factory() for _ in range(num_worlds)]
+        first = self.tasks[0]
+        self.info_keys = tuple(first.info_keys)
+        self._make_specs(first)
+        self._rng = np.random.default_rng(seed)
+        self._last = {key: np.zeros((num_worlds, spec.size), np.float32)
+                      for key, spec in first.observation_specs.items()}
+        self._routes: list[int | None] = [None] * num_worlds
+
+    def _make_specs(self, task) -> None:
+        b = self.batch_size
+        observations = {
+            key: Bounded(low=torch.tensor(spec.low, dtype=torch.float32).expand(*b, spec.size),
+                         high=torch.tensor(spec.high, dtype=torch.float32).expand(*b, spec.size),
+                         shape=(*b, spec.size), dtype=torch.float32)
+            for key, spec in task.observation_specs.items()
+        }
+        info = Composite({k: Unbounded(shape=b, dtype=torch.float32) for k in self.info_keys}, shape=b)
+        self.observation_spec = Composite(**observations, info=info, shape=b)
+        self.action_spec = Categorical(task.num_actions, shape=b, dtype=torch.int64)
+        self.reward_spec = Unbounded(shape=(*b, 1), dtype=torch.float32)
+        self.done_spec = Composite(
+            done=Categorical(2, shape=(*b, 1), dtype=torch.bool),
+            terminated=Categorical(2, shape=(*b, 1), dtype=torch.bool),
+            truncated=Categorical(2, shape=(*b, 1), dtype=torch.bool),
+            shape=b,
+        )
+
+    def use_routes(self, routes: list[int | None]) -> None:
+        """Fix the route each world resets onto (driving tasks); None draws from the config."""
+        if len(routes) != len(self.tasks):
+            raise ValueError(f"routes must give one entry per world ({len(self.tasks)}), got {len(routes)}")
+        self._routes = list(routes)
+
+    # --- EnvBase ----------------------------------------------------------------------------
+
+    def _set_seed(self, seed: int | None) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        n = len(self.tasks)
+        mask = np.ones(n, dtype=bool)
+        if tensordict is not None and "_reset" in tensordict:
+            mask = tensordict.get("_reset").reshape(n).numpy()
+        for i in np.flatnonzero(mask):
+            seed = int(self._rng.integers(2**31))
+            if self._routes[i] is None:
+                observations = self.tasks[i].reset(seed)
+            else:
+                observations = self.tasks[i].reset(seed, route=self._routes[i])
+            for key, value in observations.items():
+                self._last[key][i] = value
+        false = torch.zeros((n, 1), dtype=torch.bool)
+        out = {key: torch.from_numpy(value.copy()) for key, value in self._last.items()}
+        info = {k: torch.zeros(n) for k in self.info_keys}
+        return TensorDict({**out, "info": TensorDict(info, batch_size=[n]),
+                           "done": false, "terminated": false.clone(), "truncated": false.clone()},
+                          batch_size=self.batch_size)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        n = len(self.tasks)
+        actions = tensordict.get("action").reshape(n).tolist()
+        reward = np.zeros((n, 1), np.float32)
+        terminated = np.zeros((n, 1), bool)
+        truncated = np.zeros((n, 1), bool)
+        info = {k: np.zeros(n, np.float32) for k in self.info_keys}
+        for i, (task, action) in enumerate(zip(self.tasks, actions)):
+            result = task.step(int(action))
+            for key, value in result.observations.items():
+                self._last[key][i] = value
+            reward[i, 0], terminated[i, 0], truncated[i, 0] = result.reward, result.terminated, result.truncated
+            for k in self.info_keys:
+                info[k][i] = result.info[k]
+        out = {key: torch.from_numpy(value.copy()) for key, value in self._last.items()}
+        return TensorDict({
+            **out,
+            "info": TensorDict({k: torch.from_numpy(v) for k, v in info.items()}, batch_size=[n]),
+            "reward": torch.from_numpy(reward),
+            "terminated": torch.from_numpy(terminated),
+            "truncated": torch.from_numpy(truncated),
+            "done": torch.from_numpy(terminated | truncated),
+        }, batch_size=self.batch_size)
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        for task in getattr(self, "tasks", []):
+            task.close()
+        self.tasks = []
+        super().close(raise_if_closed=raise_if_closed)
+
+
+def make_env(task: str, config=None, num_worlds: int = 1, seed: int = 0) -> TaskEnv:
+    """A seeded :class:`TaskEnv` of ``num_worlds`` worlds of task ``task``."""
+    env = TaskEnv(TaskFactory(task, config), num_worlds, seed)
+    env.set_seed(seed)
+    return env

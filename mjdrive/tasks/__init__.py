@@ -1,0 +1,57 @@
+"""Tasks: observations, actions, rewards and terminations, in plain numpy.
+
+``TASKS`` names each task with its config class; :func:`make_task` builds one.
+"""
+
+from __future__ import annotations
+
+from mjdrive.tasks.actions import (
+    BRAKING_ACTIONS,
+    DRIVING_ACTIONS,
+    TABLE_I,
+    ActionConfig,
+)
+from mjdrive.tasks.base import REASONS, ObservationSpec, StepResult, Task
+from mjdrive.tasks.braking import BrakingConfig, BrakingTask
+from mjdrive.tasks.driving import DrivingConfig, DrivingTask
+
+TASKS = {"braking": (BrakingTask, BrakingConfig), "driving": (DrivingTask, DrivingConfig)}
+
+
+def task_config(name: str):
+    """A fresh default config of task ``name``."""
+    return _entry(name)[1]()
+
+
+def make_task(name: str, config=None) -> Task:
+    """Build task ``name`` ('braking' or 'driving') with ``config`` (default: the paper's)."""
+    task_class, config_class = _entry(name)
+    config = config if config is not None else config_class()
+    if not isinstance(config, config_class):
+        raise TypeError(f"task {name!r} takes a {config_class.__name__}, got {type(config).__name__}")
+    return task_class(config)
+
+
+def _entry(name: str):
+    if name not in TASKS:
+        raise ValueError(f"task must be one of {sorted(TASKS)}, got {name!r}")
+    return TASKS[name]
+
+
+__all__ = [
+    "BRAKING_ACTIONS",
+    "DRIVING_ACTIONS",
+    "REASONS",
+    "TABLE_I",
+    "TASKS",
+    "ActionConfig",
+    "BrakingConfig",
+    "BrakingTask",
+    "DrivingConfig",
+    "DrivingTask",
+    "ObservationSpec",
+    "StepResult",
+    "Task",
+    "make_task",
+    "task_config",
+]

@@ -1,0 +1,72 @@
+"""What every task gives back, and what every task offers.
+
+Tasks are plain numpy: a task owns a :class:`~mjdrive.world.World`, turns a
+discrete action into controls, steps the world and says what came of it.
+The torchrl adapter (:mod:`mjdrive.envs`) batches tasks without knowing any.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ObservationSpec:
+    """One observation vector: its named entries and their bounds (SI units)."""
+
+    names: tuple[str, ...]
+    low: tuple[float, ...]
+    high: tuple[float, ...]
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+
+@dataclass
+class StepResult:
+    """What one step did.
+
+    Attributes:
+        observations: key -> float32 vector, one per key of ``Task.observation_specs``.
+        reward: the task's reward for the step.
+        terminated: the episode ended in a state of the task (collision, goal, off road).
+        truncated: the episode was cut by the time limit.
+        reward_terms: name -> value of each term the reward sums.
+        info: what happened, for logs and evaluation (reason, speed, d, phi, ...).
+    """
+
+    observations: dict[str, np.ndarray]
+    reward: float
+    terminated: bool
+    truncated: bool
+    reward_terms: dict[str, float] = field(default_factory=dict)
+    info: dict[str, float | str] = field(default_factory=dict)
+
+
+# Why an episode ended, as the number a task writes into ``info["reason"]``.
+RUNNING, COLLISION, STOPPED, TIME_LIMIT, COMPLETED, OFF_ROAD = range(6)
+REASONS = ("running", "collision", "stopped", "time limit", "completed", "off road")
+
+
+class Task(Protocol):
+    """The interface :class:`mjdrive.envs.TaskEnv` relies on."""
+
+    observation_specs: dict[str, ObservationSpec]
+    num_actions: int
+    info_keys: tuple[str, ...]
+
+    def reset(self, seed: int) -> dict[str, np.ndarray]: ...
+
+    def step(self, action: int) -> StepResult: ...
+
+    def close(self) -> None: ...
+
+
+def observation_vector(spec: ObservationSpec, values: dict[str, float]) -> np.ndarray:
+    """The float32 vector of ``values`` in ``spec``'s order, clipped to its bounds."""
+    vector = np.array([values[name] for name in spec.names], dtype=np.float32)
+    return np.clip(vector, spec.low, spec.high).astype(np.float32)

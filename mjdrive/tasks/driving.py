@@ -1,0 +1,239 @@
+"""Seed 000's driving task (IV.D.b): follow a town route among traffic.
+
+The policy sees [coll, d, phi] (and v with ``observe_speed``), where d and phi
+come from the route geometry (seed 000 eq. 3; phi at a waypoint ahead, see
+``heading_preview``), and chooses one of Table I's
+five driving actions. Reward, seed 000 eq. 5 (its "2" is a lost "and"):
+    r(s, pi_sub(s)) - 20 [|d| > 2] - 200 [|d| > 3 and |phi| > 80 deg] - 400 [collision]
+where pi_sub is the pure-pursuit controller's steering snapped to the nearest
+driving action, and r(s, pi_sub(s)) gives ``guide_reward`` when the chosen
+action is pi_sub's ("a reward ... if it follows a predetermined sub-optimal
+policy"), else nothing. A reward graded by the steering difference was tried
+first: its differences between neighbouring actions (0.06 per step) were too
+small beside the returns for DQN to keep the car within 0.5 m of the centre.
+
+The policy cannot see other road users, so during training a rule brakes for
+them (``brake_for_traffic``: the gap to the car or red stop line ahead, from
+the traffic model), standing in for the braking policy of the supervisor. With
+``obstacle_sensing`` the task also renders the front camera and emits the
+braking task's observation [d_obs, v, coll], d_obs from perception (or from a
+red stop line ahead, whichever is closer): that is the supervisor's task, and
+it takes all six Table I actions (``all_actions``).
+
+Episodes end (terminated) on a collision, at the route's end, or off the road,
+and are truncated at ``max_seconds``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mjdrive.checks import check_interval, check_range
+from mjdrive.controllers import FollowerConfig, PurePursuit
+from mjdrive.perception import EgoState, PerceptionConfig, perceive
+from mjdrive.roads import wrap_angle
+from mjdrive.scene import SceneConfig
+from mjdrive.sensors import SensorConfig, SensorRig
+from mjdrive.tasks.actions import (
+    BRAKE,
+    DRIVING_ACTIONS,
+    TABLE_I,
+    ActionConfig,
+    action_steer,
+    table_controls,
+)
+from mjdrive.tasks.base import (
+    COLLISION,
+    COMPLETED,
+    OFF_ROAD,
+    RUNNING,
+    TIME_LIMIT,
+    ObservationSpec,
+    StepResult,
+    observation_vector,
+)
+from mjdrive.tasks.braking import OBSERVATION_KEY as BRAKING_KEY
+from mjdrive.traffic import PedestrianConfig, TownTrafficConfig
+from mjdrive.world import World
+
+OBSERVATION_KEY = "driving_observation"
+
+
+@dataclass(frozen=True)
+class DrivingConfig:
+    """The driving task (SI units); reward values from seed 000 eq. 5."""
+
+    guide_reward: float = 1.0            # r(s, pi_sub(s)) for agreeing with the guide
+    lane_distance: float = 2.0           # m: -20 beyond this |d|
+    lane_penalty: float = -20.0
+    wrong_way_distance: float = 3.0      # m: -200 beyond this |d| ...
+    wrong_way_angle: float = np.radians(80.0)  # rad: ... and this |phi|
+    wrong_way_penalty: float = -200.0
+    collision_penalty: float = -400.0
+    routes: tuple[int, ...] = (0, 1, 2)  # the town's three routes (seed 000 Fig. 1)
+    random_start: bool = True            # start anywhere along the first 70 % of the route
+    max_seconds: float = 150.0           # s per episode
+    lost_distance: float = 5.0           # m of |d| that ends the episode as off road
+    traffic: int = 10                    # other cars in town
+    pedestrians: int = 0                 # walkers on the sidewalks
+    observe_speed: bool = False          # add v to [coll, d, phi]
+    # Seed 000 takes phi as "the difference in yaw between waypoint and the
+    # agent": the route's heading at a waypoint ahead (CARLA's waypoints lie a
+    # few metres apart), not at the car's own projection, so a turn shows in
+    # phi before the car is in it. Reward and evaluation use the exact phi.
+    heading_preview: float = 3.0         # m ahead of the car's projection on the route
+    brake_for_traffic: bool = True       # a rule brakes for the car or red light ahead (training)
+    brake_headway: float = 6.0           # m: the rule's standstill gap, plus v^2 / (2 * 3 m/s^2)
+    obstacle_sensing: bool = False       # render the camera and emit the braking observation
+    all_actions: bool = False            # act in all six Table I actions (the supervisor's task)
+    scenery_seed: int = 0
+    actions: ActionConfig = field(default_factory=ActionConfig)
+    guide: FollowerConfig = field(default_factory=FollowerConfig)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)
+
+    def validate(self) -> None:
+        if not self.routes or any(r not in (0, 1, 2) for r in self.routes):
+            raise ValueError(f"DrivingConfig.routes must be town route indices in [0, 2], got {self.routes!r}")
+        check_range("DrivingConfig.max_seconds", self.max_seconds, 1.0, 3600.0, "s")
+        check_range("DrivingConfig.traffic", self.traffic, 0, 200, integer=True)
+        check_range("DrivingConfig.pedestrians", self.pedestrians, 0, 200, integer=True)
+        check_range("DrivingConfig.lost_distance", self.lost_distance, 1.0, 20.0, "m")
+        check_range("DrivingConfig.heading_preview", self.heading_preview, 0.0, 30.0, "m")
+        check_interval("DrivingConfig.lane/wrong-way distances", (self.lane_distance, self.wrong_way_distance),
+                       0.0, 20.0, "m")
+        self.actions.validate()
+        self.guide.validate()
+        self.sensors.validate()
+        self.perception.validate()
+
+
+class DrivingTask:
+    """One world of the driving task; see the module docstring."""
+
+    info_keys = ("reason", "speed", "d", "phi", "s", "x", "y", "guide_action", "braked")
+
+    def __init__(self, config: DrivingConfig | None = None):
+        self.config = cfg = config or DrivingConfig()
+        cfg.validate()
+        names = ("coll", "d", "phi") + (("v",) if cfg.observe_speed else ())
+        n = len(names)
+        self.observation_specs = {OBSERVATION_KEY: ObservationSpec(
+            names, (0.0, -10.0, -np.pi, 0.0)[:n], (1.0, 10.0, np.pi, 40.0)[:n])}
+        if cfg.obstacle_sensing:
+            self.observation_specs[BRAKING_KEY] = ObservationSpec(
+                ("d_obs", "v", "coll"), (0.0, 0.0, 0.0), (cfg.perception.max_range, 40.0, 1.0))
+        self.actions = tuple(range(len(TABLE_I))) if cfg.all_actions else DRIVING_ACTIONS
+        self.num_actions = len(self.actions)
+        traffic = None
+        if cfg.traffic or cfg.pedestrians:
+            traffic = TownTrafficConfig(vehicles=cfg.traffic, pedestrians=PedestrianConfig(count=cfg.pedestrians))
+        self.world = World("town", traffic=traffic, scene_config=SceneConfig(seed=cfg.scenery_seed))
+        self.rig = SensorRig(self.world, cfg.sensors) if cfg.obstacle_sensing else None
+        driving_steers = np.array([action_steer(a, cfg.actions) for a in DRIVING_ACTIONS])
+        self._driving_steers = driving_steers
+        self._guide: PurePursuit | None = None
+        self._steps_left = 0
+        self._route_index = cfg.routes[0]
+
+    # --- episodes ---------------------------------------------------------------------
+
+    def reset(self, seed: int, route: int | None = None) -> dict[str, np.ndarray]:
+        """Start an episode from ``seed`` on ``route`` (default: drawn from ``config.routes``)."""
+        cfg, world = self.config, self.world
+        rng = np.random.default_rng(seed)
+        self._route_index = int(rng.choice(cfg.routes)) if route is None else route
+        length = world.network.route(self._route_index).length
+        s = rng.uniform(0.0, 0.7 * length) if cfg.random_start else 0.0
+        speed = rng.uniform(0.0, cfg.actions.speed_limit) if cfg.random_start else 0.0
+        world.reset(self._route_index, s=s, speed=speed, seed=int(rng.integers(2**31)))
+        self._guide = PurePursuit(world.route, world.car.params, cfg.guide)
+        self._steps_left = int(round(cfg.max_seconds / world.control_period))
+        return self._observe(collided=False)[0]
+
+    def step(self, action: int) -> StepResult:
+        """Apply action ``action`` (an index into ``self.actions``) for one control period."""
+        if not (isinstance(action, (int, np.integer)) and 0 <= action < self.num_actions):
+            raise ValueError(f"driving action must be an integer in [0, {self.num_actions - 1}], got {action!r}")
+        cfg, world = self.config, self.world
+        speed = world.car.speed(world.data)
+        guide = self.guide_action()
+        table_index = self.actions[action]
+        braked = cfg.brake_for_traffic and self._traffic_ahead(speed)
+        world.step(table_controls(BRAKE if braked else table_index, speed, cfg.actions))
+        self._steps_left -= 1
+        collided = world.contacts.collided
+        observations, state = self._observe(collided)
+        d, phi = float(state.d[0]), float(state.phi[0])
+        agreement = float(table_index == DRIVING_ACTIONS[guide])
+        terms = {
+            "guide": cfg.guide_reward * agreement,
+            "lane": cfg.lane_penalty * float(abs(d) > cfg.lane_distance),
+            "wrong_way": cfg.wrong_way_penalty * float(abs(d) > cfg.wrong_way_distance
+                                                       and abs(phi) > cfg.wrong_way_angle),
+            "collision": cfg.collision_penalty * float(collided),
+        }
+        if collided:
+            reason = COLLISION
+        elif state.s[0] >= world.route.length - 2.0:
+            reason = COMPLETED
+        elif abs(d) > cfg.lost_distance or not bool(state.on_road[0]):
+            reason = OFF_ROAD
+        else:
+            reason = RUNNING
+        truncated = reason == RUNNING and self._steps_left <= 0
+        x, y, _ = world.car.pose(world.data)
+        info = {"reason": TIME_LIMIT if truncated else reason, "speed": world.car.speed(world.data),
+                "d": d, "phi": phi, "s": float(state.s[0]), "x": x, "y": y,
+                "guide_action": guide, "braked": float(braked)}
+        return StepResult(observations, float(sum(terms.values())), reason != RUNNING, truncated, terms, info)
+
+    def guide_action(self) -> int:
+        """pi_sub now: the driving action (index into DRIVING_ACTIONS) whose steer is nearest
+        the pure-pursuit controller's."""
+        world = self.world
+        steer = self._guide.steer(world.car.pose(world.data), world.car.speed(world.data), world.progress)
+        return int(np.argmin(np.abs(self._driving_steers - steer)))
+
+    @property
+    def route_index(self) -> int:
+        return self._route_index
+
+    # --- what the ego sees --------------------------------------------------------------
+
+    def _traffic_ahead(self, speed: float) -> bool:
+        """The training rule: brake when the car or red light ahead is within stopping reach."""
+        traffic = self.world.traffic
+        if traffic is None:
+            return False
+        gap = traffic.ego_leader[0]
+        return gap < self.config.brake_headway + speed ** 2 / (2.0 * 3.0)
+
+    def _observe(self, collided: bool):
+        """(observations, Frenet state) now."""
+        world, cfg = self.world, self.config
+        state = world.frenet()
+        speed = world.car.speed(world.data)
+        values = {"coll": float(collided), "d": state.d[0], "phi": self._waypoint_phi(state), "v": speed}
+        observations = {OBSERVATION_KEY: observation_vector(self.observation_specs[OBSERVATION_KEY], values)}
+        if self.rig is not None:
+            ego = EgoState(world.car.pose(world.data), world.ego_front, world.route, world.progress)
+            d_obs = perceive(self.rig.render(), world.network, ego, cfg.perception).d_obs
+            if world.traffic is not None:
+                d_obs = min(d_obs, world.traffic.ego_stop_line())
+            observations[BRAKING_KEY] = observation_vector(
+                self.observation_specs[BRAKING_KEY], {"d_obs": d_obs, "v": speed, "coll": float(collided)})
+        return observations, state
+
+    def _waypoint_phi(self, state) -> float:
+        """The car's yaw minus the route's heading ``heading_preview`` m ahead (rad, wrapped)."""
+        route = self.world.route
+        s = min(float(state.s[0]) + self.config.heading_preview, route.length)
+        yaw = self.world.car.pose(self.world.data)[2]
+        return float(wrap_angle(yaw - route.path.heading(np.array([s]))[0]))
+
+    def close(self) -> None:
+        if self.rig is not None:
+            self.rig.close()

@@ -1,0 +1,118 @@
+"""The learning side: checkpoints, the supervisor, configs (no training here: see test_training)."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+import mjdrive  # noqa: F401
+from agents.checkpoints import CheckpointError, PolicyFile
+from agents.config import train_config
+from agents.networks import q_network
+from agents.policies import actor_from_policy, load_actor
+from agents.supervisor import BRAKING, DRIVING, SAFETY, SafetyConfig, Supervisor
+
+
+def policy_file(task: str, seed: int = 0, hidden=(8, 8)) -> PolicyFile:
+    torch.manual_seed(seed)
+    if task == "braking":
+        key, names, low, high, n = "braking_observation", ["d_obs", "v", "coll"], [0, 0, 0], [60, 40, 1], 2
+    else:
+        key, names, low, high, n = "driving_observation", ["coll", "d", "phi"], [0, -10, -3.14], [1, 10, 3.14], 5
+    network = q_network(low, high, n, hidden)
+    return PolicyFile(task=task, algo="ddqn", observation_key=key, observation_names=names, low=low, high=high,
+                      num_actions=n, hidden=list(hidden), state_dict=network.state_dict(), config={},
+                      command="test", seed=seed, frames=0, episodes=0)
+
+
+def brake_within(distance: float) -> PolicyFile:
+    """A linear braking policy that brakes when d_obs < ``distance`` (m): the network sees
+    d_obs scaled to (d_obs - 30) / 30 and Q(brake) - Q(drive) = (distance - 30) / 30 - that."""
+    policy = policy_file("braking", hidden=())
+    weight = torch.tensor([[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    bias = torch.tensor([(distance - 30.0) / 30.0, 0.0])
+    policy.state_dict = dict(policy.state_dict)
+    policy.state_dict["1.0.weight"], policy.state_dict["1.0.bias"] = weight, bias
+    return policy
+
+
+def observations(n: int = 256, seed: int = 0) -> TensorDict:
+    g = torch.Generator().manual_seed(seed)
+    braking = torch.stack([60 * torch.rand(n, generator=g), 12 * torch.rand(n, generator=g), torch.zeros(n)], -1)
+    driving = torch.stack([torch.zeros(n), 4 * torch.rand(n, generator=g) - 2,
+                           torch.rand(n, generator=g) - 0.5], -1)
+    return TensorDict({"braking_observation": braking, "driving_observation": driving}, [n])
+
+
+def test_policy_file_round_trip_gives_identical_actions(tmp_path):
+    original = policy_file("driving", seed=3)
+    original.save(tmp_path / "p.pt")
+    loaded, info = load_actor(tmp_path / "p.pt", "driving")
+    expected = actor_from_policy(original)(observations())["action_value"]
+    assert torch.equal(loaded(observations())["action_value"], expected)
+    assert (info.seed, info.command) == (3, "test")
+    assert not list(tmp_path.glob(".*partial"))  # written through a temporary name
+
+
+def test_wrong_task_shape_or_file_is_a_clear_error(tmp_path):
+    policy_file("braking").save(tmp_path / "braking.pt")
+    with pytest.raises(CheckpointError, match="task is 'braking', expected 'driving'"):
+        load_actor(tmp_path / "braking.pt", "driving")
+    bad = policy_file("driving")
+    bad.hidden = [16, 16]  # says one width, holds another
+    bad.save(tmp_path / "bad.pt")
+    with pytest.raises(CheckpointError, match="layer shapes"):
+        load_actor(tmp_path / "bad.pt", "driving")
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_actor(tmp_path / "missing.pt", "driving")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="cannot be read"):
+        load_actor(tmp_path / "junk.pt", "driving")
+
+
+def test_supervisor_brakes_exactly_when_the_braking_policy_says_so():
+    braking = actor_from_policy(brake_within(30.0))
+    driving = actor_from_policy(policy_file("driving", seed=2))
+    td = Supervisor(braking, driving)(observations())
+    brakes = td["braking_action"] == 0
+    assert torch.equal(brakes, td["braking_observation"][:, 0] < 30.0)
+    assert torch.all(td["action"][brakes] == 0)  # Table I action 0: brake
+    assert torch.equal(td["action"][~brakes], td["driving_action"][~brakes] + 1)  # Table I 1-5
+    assert torch.all(td["acting"][brakes] == BRAKING) and torch.all(td["acting"][~brakes] == DRIVING)
+
+
+def test_safety_rule_brakes_only_under_the_time_to_collision_and_counts():
+    braking = actor_from_policy(brake_within(5.0))
+    driving = actor_from_policy(policy_file("driving", seed=2))
+    supervisor = Supervisor(braking, driving, SafetyConfig(enabled=True, ttc=1.5, min_gap=2.0))
+    td = supervisor(observations())
+    d_obs, v = td["braking_observation"][:, 0], td["braking_observation"][:, 1]
+    rule = (d_obs < 2.0) | (d_obs < 1.5 * v)
+    policy_brakes = td["braking_action"] == 0
+    assert torch.all(td["action"][rule | policy_brakes] == 0)
+    assert torch.equal(td["acting"] == SAFETY, rule & ~policy_brakes)
+    assert supervisor.interventions == int((rule & ~policy_brakes).sum()) > 0
+
+
+def test_train_config_defaults_are_table_ii_and_overrides_are_checked():
+    config = train_config("braking")
+    assert (config.dqn.batch_size, config.dqn.gamma, config.dqn.eps_init, config.dqn.buffer_size) == \
+        (32, 0.99, 0.7, 500_000)
+    assert train_config("driving", {"dqn.gamma": "0.95"}).dqn.gamma == 0.95
+    with pytest.raises(ValueError, match="unknown config key 'dqn.gama'"):
+        train_config("driving", {"dqn.gama": "0.9"})
+    with pytest.raises(ValueError, match=r"dqn.gamma must be in \[0, 1\]"):
+        train_config("driving", {"dqn.gamma": "1.5"})
+
+
+@pytest.mark.parametrize("task", ["braking", "driving"])
+def test_shipped_policies_load_and_say_what_made_them(task):
+    from agents.drive import POLICY_DIR
+
+    path = POLICY_DIR / f"{task}_ddqn_seed0.pt"
+    actor, policy = load_actor(path, task)
+    assert (policy.task, policy.algo, policy.seed) == (task, "ddqn", 0)  # as the file is named
+    assert policy.command.startswith(f"mjdrive train {task} --algo ddqn --seed 0")
+    assert policy.config["run.frames"] == train_config(task).run.frames  # today's budget made it
+    assert path.stat().st_size < 100_000
+    td = actor(observations().select(policy.observation_key))
+    assert td["action"].max() < policy.num_actions

@@ -1,0 +1,69 @@
+"""Training and evaluation end to end: a small braking run learns, resumes, and evaluates reproducibly."""
+
+import pytest
+import torch
+from torchrl.envs.utils import RandomPolicy
+
+import mjdrive  # noqa: F401
+from agents.evaluate import evaluate_policy, run_episodes, summarise
+from agents.policies import load_actor
+from agents.report import table
+from agents.train import train
+from mjdrive.envs import make_env
+from mjdrive.tasks import BrakingConfig
+
+# d_obs from the poses keeps this test to about a minute; training from the
+# cameras is the default (see docs/results.md for those runs).
+FAST = {"task.ground_truth": "true", "run.eval_interval": "100000", "run.checkpoint_interval": "100000"}
+
+
+@pytest.mark.slow
+def test_small_braking_run_beats_the_random_policy(tmp_path):
+    result = train("braking", "ddqn", 0, tmp_path / "run", {**FAST, "run.frames": "30000"}, progress=False)
+    actor, policy = load_actor(tmp_path / "run" / "policy.pt", "braking")
+    assert policy.frames == result.frames >= 30000
+
+    def evaluate(actor_or_none):
+        env = make_env("braking", BrakingConfig(ground_truth=True), num_worlds=4, seed=123)
+        policy = actor_or_none or RandomPolicy(env.action_spec)
+        summary = summarise("braking", run_episodes(env, policy, 20))
+        env.close()
+        return summary
+
+    trained, random = evaluate(actor), evaluate(None)
+    assert trained.success >= random.success + 0.4      # random: about 40 % (it stalls, brakes, creeps)
+    assert trained.collisions <= random.collisions
+    assert trained.mean_return > random.mean_return + 1000.0
+    assert 1.0 < trained.median_final_gap < 8.0
+
+
+def test_training_resumes_where_it_stopped(tmp_path):
+    out = tmp_path / "run"
+    overrides = {**FAST, "run.frames": "1600", "run.init_random_frames": "512", "run.eval_episodes": "1"}
+    first = train("braking", "dqn", 3, out, overrides, progress=False)
+    with pytest.raises(FileExistsError, match="--resume"):
+        train("braking", "dqn", 3, out, overrides, progress=False)
+    state = torch.load(out / "state.pt", weights_only=False)
+    assert state["counters"]["frames"] == first.frames
+    more = {**overrides, "run.frames": "3200"}
+    with pytest.raises(ValueError, match="seed 3"):
+        train("braking", "dqn", 4, out, more, resume=True, progress=False)
+    second = train("braking", "dqn", 3, out, more, resume=True, progress=False)
+    assert second.frames >= 3200 > first.frames
+    resumed = torch.load(out / "state.pt", weights_only=False)
+    assert resumed["counters"]["updates"] > state["counters"]["updates"]
+    assert len(resumed["train_rows"]) >= len(state["train_rows"])
+
+
+@pytest.mark.render
+def test_evaluation_with_one_seed_gives_the_same_table_twice(tmp_path):
+    from test_agents import brake_within
+
+    brake_within(12.0).save(tmp_path / "braking.pt")
+    tables = []
+    for _ in range(2):
+        task, results, _, _ = evaluate_policy("braking", runs=4, seed=5, braking_path=tmp_path / "braking.pt",
+                                              progress=False)
+        tables.append(table([(label, summarise(task, eps)) for label, eps in results], task))
+    assert tables[0] == tables[1]
+    assert "random placements | 4 |" in tables[0]
