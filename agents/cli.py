@@ -135,7 +135,6 @@ def _run_eval(args) -> int:
     from agents.supervisor import SafetyConfig
 
     safety = SafetyConfig(enabled=args.safety)
-    supervisor = None
     task, results, period, routes = evaluate_policy(
         args.policy, args.routes, args.runs, args.seed, args.braking, args.driving, safety,
         args.traffic, args.pedestrians)
@@ -152,7 +151,6 @@ def _run_eval(args) -> int:
                        f"{args.policy}, route {label}")
     if task == "driving":
         print(f"plots        {plots}/{args.policy}_trajectory_route*.png, {args.policy}_d_phi_route*.png")
-    del supervisor
     return 0
 
 

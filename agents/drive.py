@@ -98,7 +98,7 @@ def _status(td, world) -> str:
     red_light = world.traffic is not None and abs(world.traffic.ego_stop_line() - d_obs) < 0.05
     return "\n".join([
         f"t {world.time:5.1f} s  v {3.6 * speed:4.1f} km/h  {acting}: {TABLE_I[action][0]}",
-        f"d_obs {d_obs:4.1f} m{' (red light)' if red_light else ''}  braking Q: brake {brake_q[0]:.2f} "
-        f"drive {brake_q[1]:.2f}",
+        (f"d_obs {d_obs:4.1f} m{' (red light)' if red_light else ''}  "
+         f"braking Q: brake {brake_q[0]:.2f} drive {brake_q[1]:.2f}"),
         "driving Q: " + " ".join(f"{q:.2f}" for q in drive_q),
     ])

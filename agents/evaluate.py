@@ -44,7 +44,7 @@ def run_episodes(env, policy, episodes: int, keys: tuple[str, ...] = (), progres
     extra tensordict entries (e.g. ``acting``) recorded per step beside ``info``.
     """
     n = env.batch_size[0]
-    traces: list[dict[str, list]] = [_empty() for _ in range(n)]
+    traces: list[dict[str, list]] = [{} for _ in range(n)]
     returns = np.zeros(n)
     done_episodes: list[Episode] = []
     bar = tqdm(total=episodes, desc=desc, unit="episode", disable=not progress, leave=False)
@@ -59,15 +59,11 @@ def run_episodes(env, policy, episodes: int, keys: tuple[str, ...] = (), progres
                 trace = {k: np.asarray(v) for k, v in traces[i].items()}
                 reason = int(trace["reason"][-1])
                 done_episodes.append(Episode(i, float(returns[i]), len(trace["reason"]), reason, trace))
-                traces[i], returns[i] = _empty(), 0.0
+                traces[i], returns[i] = {}, 0.0
                 bar.update(1)
             td = next_td
     bar.close()
     return done_episodes[:episodes]
-
-
-def _empty() -> dict[str, list]:
-    return {}
 
 
 def _record(td: TensorDictBase, traces, returns, keys) -> None:

@@ -26,7 +26,6 @@ import torch
 from torchrl.collectors import Collector
 from torchrl.envs import (
     Compose,
-    FrameSkipTransform,
     RewardScaling,
     RewardSum,
     TransformedEnv,
