@@ -54,7 +54,9 @@ def film_supervisor(config: RolloutConfig, supervisor: Supervisor, progress: boo
     config.validate()
     if config.scene != "town":
         raise ValueError("the supervisor drives the town's routes: use --scene town")
-    task_config = supervisor_task_config(supervisor.driving_task, config.traffic, config.pedestrians, config.seconds)
+    # The task's own time limit lies past the filmed seconds, so the film ends the run, not a truncation.
+    task_config = supervisor_task_config(supervisor.driving_task, config.traffic, config.pedestrians,
+                                         config.seconds + 1.0)
     task_config = replace(task_config, scenery_seed=config.seed)
     env = make_env("driving", task_config, num_worlds=1, seed=config.seed)
     env.use_routes([config.route])
