@@ -42,9 +42,7 @@ def load_supervisor(braking: str | Path = BRAKING_POLICY, driving: str | Path = 
     training task config."""
     braking_actor, _ = load_actor(braking, "braking")
     driving_actor, driving_file = load_actor(driving, "driving")
-    supervisor = Supervisor(braking_actor, driving_actor, safety)
-    supervisor.driving_task = task_config_of(driving_file)
-    return supervisor
+    return Supervisor(braking_actor, driving_actor, safety, driving_task=task_config_of(driving_file))
 
 
 def film_supervisor(config: RolloutConfig, supervisor: Supervisor, progress: bool = True) -> dict:

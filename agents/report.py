@@ -14,21 +14,28 @@ import numpy as np
 from agents.evaluate import Episode, Summary
 from mjdrive.files import write_bytes_atomically
 
+# Columns of seed 000's Table 3 per task: (header, cell of a Summary).
+_COLUMNS = {
+    "braking": (("stopped, no collision", lambda s: f"{100 * s.success:.0f} %"),
+                ("collisions", lambda s: f"{100 * s.collisions:.0f} %"),
+                ("median final gap (m)", lambda s: f"{s.median_final_gap:.2f}"),
+                ("mean return", lambda s: f"{s.mean_return:.0f}")),
+    "driving": (("success", lambda s: f"{100 * s.success:.0f} %"),
+                ("collisions", lambda s: f"{100 * s.collisions:.0f} %"),
+                ("mean abs d (m)", lambda s: f"{s.mean_abs_d:.3f}"),
+                ("mean abs phi (deg)", lambda s: f"{np.degrees(s.mean_abs_phi):.2f}"),
+                ("mean return", lambda s: f"{s.mean_return:.0f}")),
+}
+
 
 def table(rows: list[tuple[str, Summary]], task: str) -> str:
     """Markdown table, one row per (label, summary)."""
-    if task == "braking":
-        lines = ["| set | runs | stopped, no collision | collisions | median final gap (m) | mean return |",
-                 "|---|---|---|---|---|---|"]
-        for label, s in rows:
-            lines.append(f"| {label} | {s.runs} | {100 * s.success:.0f} % | {100 * s.collisions:.0f} % | "
-                         f"{s.median_final_gap:.2f} | {s.mean_return:.0f} |")
-        return "\n".join(lines)
-    lines = ["| route | runs | success | collisions | mean abs d (m) | mean abs phi (deg) | mean return |",
-             "|---|---|---|---|---|---|---|"]
+    columns = _COLUMNS[task]
+    first = "set" if task == "braking" else "route"
+    lines = ["| " + " | ".join([first, "runs", *(h for h, _ in columns)]) + " |",
+             "|" + "---|" * (len(columns) + 2)]
     for label, s in rows:
-        lines.append(f"| {label} | {s.runs} | {100 * s.success:.0f} % | {100 * s.collisions:.0f} % | "
-                     f"{s.mean_abs_d:.3f} | {np.degrees(s.mean_abs_phi):.2f} | {s.mean_return:.0f} |")
+        lines.append("| " + " | ".join([label, str(s.runs), *(cell(s) for _, cell in columns)]) + " |")
     return "\n".join(lines)
 
 

@@ -44,9 +44,11 @@ class Supervisor(TensorDictModuleBase):
     the safety rule, counts its interventions in :attr:`interventions`.
     """
 
-    def __init__(self, braking, driving, safety: SafetyConfig | None = None):
+    def __init__(self, braking, driving, safety: SafetyConfig | None = None, driving_task=None):
         super().__init__()
         self.braking, self.driving = braking, driving
+        self.driving_task = driving_task
+        """The driving policy's training task config (a DrivingConfig), to deploy it on, or None."""
         self.safety = safety or SafetyConfig()
         self.safety.validate()
         self.in_keys = ["braking_observation", "driving_observation"]

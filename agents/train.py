@@ -60,7 +60,8 @@ class TrainResult:
 
 
 class _Log:
-    """Rows of scalars kept in memory and rewritten atomically as CSV."""
+    """Rows of scalars kept in memory, written out as CSV (atomically) with each checkpoint, so
+    the file always matches the state a resumed run starts from."""
 
     def __init__(self, path: Path, rows: list[dict] | None = None):
         self.path, self.rows = path, rows or []
@@ -72,6 +73,10 @@ class _Log:
             for k, v in row.items():
                 if k != "frames":
                     self.tb.add_scalar(f"{self.path.stem}/{k}", v, row["frames"])
+
+    def write(self) -> None:
+        if not self.rows:
+            return
         text = io.StringIO()
         writer = csv.DictWriter(text, fieldnames=list(self.rows[0]))
         writer.writeheader()
@@ -118,7 +123,7 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
         {"task": task, "algo": algo, "seed": seed, "command": command, "overrides": overrides or {},
          "config": flatten(config)}, indent=2))
 
-    frames_done = state["frames"] if state else 0
+    frames_done = state["counters"]["frames"] if state else 0
     # RewardSum before the scaling: the logged episode return is in the task's own units.
     env = TransformedEnv(make_env(task, config.task, run.num_worlds, seed + frames_done),
                          Compose(RewardSum(), RewardScaling(loc=0.0, scale=dqn.reward_scale)))
@@ -153,8 +158,10 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
 
     def save() -> None:
         policy_file().save(out / "policy.pt")
+        train_log.write()
+        eval_log.write()
         save_state({"task": task, "algo": algo, "seed": seed, "overrides": overrides or {},
-                    "frames": counters["frames"], "loss": loss.state_dict(), "optimizer": optimizer.state_dict(),
+                    "loss": loss.state_dict(), "optimizer": optimizer.state_dict(),
                     "exploration": exploration.state_dict(), "buffer": buffer.state_dict(),
                     "torch_rng": torch.get_rng_state(), "counters": counters,
                     "train_rows": train_log.rows, "eval_rows": eval_log.rows}, out / "state.pt")
@@ -188,7 +195,7 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
     for data in collector:
         # store
         data = data.reshape(-1)
-        buffer.extend(data.exclude("info", ("next", "info"), "episode_reward"))
+        buffer.extend(data.exclude("info", ("next", "info"), "episode_reward", ("next", "episode_reward")))
         counters["frames"] += data.numel()
         exploration.step(data.numel())
         done = data.get(("next", "done")).reshape(-1)

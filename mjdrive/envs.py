@@ -48,7 +48,6 @@ class TaskEnv(EnvBase):
         if not (isinstance(num_worlds, int) and 1 <= num_worlds <= 64):
             raise ValueError(f"num_worlds must be an integer in [1, 64], got {num_worlds!r}")
         super().__init__(batch_size=torch.Size([num_worlds]), device="cpu")
-        self.factory = factory
         self.tasks = [factory() for _ in range(num_worlds)]
         first = self.tasks[0]
         self.info_keys = tuple(first.info_keys)

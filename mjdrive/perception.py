@@ -76,6 +76,11 @@ class EgoState:
     route: Route
     s: float
 
+    @classmethod
+    def of(cls, world) -> EgoState:
+        """The ego of a :class:`~mjdrive.world.World` as it stands (progress as last tracked)."""
+        return cls(world.car.pose(world.data), world.ego_front, world.route, world.progress)
+
     @property
     def heading(self) -> np.ndarray:
         return np.array([np.cos(self.pose[2]), np.sin(self.pose[2])])

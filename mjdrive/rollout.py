@@ -129,7 +129,7 @@ class Filmer:
             return chase
         world = self.world
         camera = self.rig.render()
-        ego = EgoState(world.car.pose(world.data), world.ego_front, world.route, world.progress)
+        ego = EgoState.of(world)
         percept = perceive(camera, world.network, ego, self.perception)
         truth = None
         if self.ground_truth:

@@ -71,7 +71,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=300)
     args = parser.parse_args()
     world = town_with_traffic()
-    ego = EgoState(world.car.pose(world.data), world.ego_front, world.route, world.progress)
+    ego = EgoState.of(world)
     print(f"town, {CARS} cars in view, {args.frames} frames per case, one thread")
     print(f"{'size':>9s} {'mjdrive pairs/s':>16s} {'stock pairs/s':>14s} {'speed-up':>9s} "
           f"{'perception ms':>14s} {'vehicle px':>11s}")

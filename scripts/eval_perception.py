@@ -55,7 +55,7 @@ def run_episode(world: World, rig: SensorRig, route: int, rng, configs) -> list[
     rows = []
     while world.time < 15.0:
         state = world.frenet()
-        ego = EgoState(world.car.pose(world.data), world.ego_front, world.route, world.progress)
+        ego = EgoState.of(world)
         truth = ground_truth_d_obs(world.network, ego, world.traffic_footprints()[:1])
         if truth < 3.0:
             break

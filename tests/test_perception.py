@@ -32,7 +32,7 @@ def place(world: World, cars) -> None:
 
 
 def ego_of(world: World) -> EgoState:
-    return EgoState(world.car.pose(world.data), world.ego_front, world.route, world.progress)
+    return EgoState.of(world)
 
 
 def reset(world: World, s: float = 20.0) -> None:

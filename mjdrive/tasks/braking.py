@@ -86,6 +86,11 @@ class BrakingConfig:
         self.perception.validate()
 
 
+def braking_observation_spec(perception: PerceptionConfig) -> ObservationSpec:
+    """[d_obs (m), v (m/s), coll]: the braking policy's observation, here and in the supervisor's task."""
+    return ObservationSpec(("d_obs", "v", "coll"), (0.0, 0.0, 0.0), (perception.max_range, 40.0, 1.0))
+
+
 class BrakingTask:
     """One world of the braking task; see the module docstring."""
 
@@ -95,9 +100,7 @@ class BrakingTask:
     def __init__(self, config: BrakingConfig | None = None):
         self.config = config or BrakingConfig()
         self.config.validate()
-        perception = self.config.perception
-        self.observation_specs = {OBSERVATION_KEY: ObservationSpec(
-            ("d_obs", "v", "coll"), (0.0, 0.0, 0.0), (perception.max_range, 40.0, 1.0))}
+        self.observation_specs = {OBSERVATION_KEY: braking_observation_spec(self.config.perception)}
         self.world = World("highway", mocap_cars=1)
         self.rig = None if self.config.ground_truth else SensorRig(self.world, self.config.sensors)
         self._steps_left = 0
@@ -120,10 +123,11 @@ class BrakingTask:
         world.set_mocap_poses(np.array([world.route.start_pose(obstacle_s)]), np.array([True]))
         mujoco.mj_forward(world.model, world.data)
         self._steps_left = int(round(cfg.max_seconds / world.control_period))
-        return self._observe(collided=False)[0]
+        ego = self._ego()
+        return self._observe(ego, self._true_gap(ego), collided=False)[0]
 
     def step(self, action: int) -> StepResult:
-        """Brake (0) or drive (1) for one control period."""
+        """Brake (0) or drive (1) for ``decision_period``."""
         if not (isinstance(action, (int, np.integer)) and 0 <= action < self.num_actions):
             raise ValueError(f"braking action must be 0 (brake) or 1 (drive), got {action!r}")
         cfg, world = self.config, self.world
@@ -133,37 +137,41 @@ class BrakingTask:
             world.step(table_controls(BRAKING_ACTIONS[action], speed, cfg.actions))
             self._steps_left -= 1
             collided = world.contacts.collided
-            observations, d_obs, gap_true = self._observe(collided, render=False)
+            ego = self._ego()
+            gap = self._true_gap(ego)
             speed = world.car.speed(world.data)
-            terms["stall"] += cfg.stall_penalty * float(speed < cfg.slow_speed and d_obs > cfg.far_distance)
+            terms["stall"] += cfg.stall_penalty * float(speed < cfg.slow_speed and gap > cfg.far_distance)
             # Standing near the car: without touching it (a car pressed against it stands at gap 0).
-            terms["stop"] += cfg.stop_reward * float(speed < cfg.stopped_speed and d_obs < cfg.near_distance
+            terms["stop"] += cfg.stop_reward * float(speed < cfg.stopped_speed and gap < cfg.near_distance
                                                       and not collided)
             terms["collision"] += cfg.collision_penalty * float(collided)
             reason = COLLISION if collided else STOPPED if terms["stop"] else RUNNING
             if reason != RUNNING or self._steps_left <= 0:
                 break
-        if self.rig is not None:
-            observations, d_obs, gap_true = self._observe(collided)
+        observations, d_obs = self._observe(ego, gap, collided)
         truncated = reason == RUNNING and self._steps_left <= 0
         if truncated:
             reason = TIME_LIMIT
         return StepResult(observations, float(sum(terms.values())), reason in (COLLISION, STOPPED), truncated,
-                          terms, {"reason": reason, "speed": speed, "d_obs": d_obs, "gap_true": gap_true})
+                          terms, {"reason": reason, "speed": speed, "d_obs": d_obs, "gap_true": gap})
 
-    def _observe(self, collided: bool, render: bool = True):
-        """(observations, d_obs m, true gap m) of the current state; without ``render``, d_obs is
-        the true gap (used between the decisions of a held action, where nothing observes it)."""
-        world, cfg = self.world, self.config
-        world.frenet()  # tracks progress, which perception's corridor starts from
-        ego = EgoState(world.car.pose(world.data), world.ego_front, world.route, world.progress)
-        gap_true = ground_truth_d_obs(world.network, ego, world.traffic_footprints(), cfg.perception)
-        if self.rig is None or not render:
-            d_obs = gap_true
-        else:
-            d_obs = perceive(self.rig.render(), world.network, ego, cfg.perception).d_obs
+    def _ego(self) -> EgoState:
+        self.world.frenet()  # tracks progress, which perception's corridor starts from
+        return EgoState.of(self.world)
+
+    def _true_gap(self, ego: EgoState) -> float:
+        """The gap (m) from the bumper to the parked car, from the poses: what the reward judges."""
+        world = self.world
+        return ground_truth_d_obs(world.network, ego, world.traffic_footprints(), self.config.perception)
+
+    def _observe(self, ego: EgoState, gap: float, collided: bool):
+        """(observations, d_obs m): d_obs perceived from the rendered images, or the true ``gap``
+        with ``ground_truth``."""
+        world = self.world
+        d_obs = gap if self.rig is None else perceive(self.rig.render(), world.network, ego,
+                                                      self.config.perception).d_obs
         values = {"d_obs": d_obs, "v": world.car.speed(world.data), "coll": float(collided)}
-        return {OBSERVATION_KEY: observation_vector(self.observation_specs[OBSERVATION_KEY], values)}, d_obs, gap_true
+        return {OBSERVATION_KEY: observation_vector(self.observation_specs[OBSERVATION_KEY], values)}, d_obs
 
     def close(self) -> None:
         if self.rig is not None:

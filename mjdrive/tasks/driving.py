@@ -55,6 +55,7 @@ from mjdrive.tasks.base import (
     observation_vector,
 )
 from mjdrive.tasks.braking import OBSERVATION_KEY as BRAKING_KEY
+from mjdrive.tasks.braking import braking_observation_spec
 from mjdrive.traffic import PedestrianConfig, TownTrafficConfig
 from mjdrive.world import World
 
@@ -123,8 +124,7 @@ class DrivingTask:
         self.observation_specs = {OBSERVATION_KEY: ObservationSpec(
             names, (0.0, -10.0, -np.pi, 0.0)[:n], (1.0, 10.0, np.pi, 40.0)[:n])}
         if cfg.obstacle_sensing:
-            self.observation_specs[BRAKING_KEY] = ObservationSpec(
-                ("d_obs", "v", "coll"), (0.0, 0.0, 0.0), (cfg.perception.max_range, 40.0, 1.0))
+            self.observation_specs[BRAKING_KEY] = braking_observation_spec(cfg.perception)
         self.actions = tuple(range(len(TABLE_I))) if cfg.all_actions else DRIVING_ACTIONS
         self.num_actions = len(self.actions)
         traffic = None
@@ -132,11 +132,9 @@ class DrivingTask:
             traffic = TownTrafficConfig(vehicles=cfg.traffic, pedestrians=PedestrianConfig(count=cfg.pedestrians))
         self.world = World("town", traffic=traffic, scene_config=SceneConfig(seed=cfg.scenery_seed))
         self.rig = SensorRig(self.world, cfg.sensors) if cfg.obstacle_sensing else None
-        driving_steers = np.array([action_steer(a, cfg.actions) for a in DRIVING_ACTIONS])
-        self._driving_steers = driving_steers
+        self._driving_steers = np.array([action_steer(a, cfg.actions) for a in DRIVING_ACTIONS])
         self._guide: PurePursuit | None = None
         self._steps_left = 0
-        self._route_index = cfg.routes[0]
 
     # --- episodes ---------------------------------------------------------------------
 
@@ -144,11 +142,11 @@ class DrivingTask:
         """Start an episode from ``seed`` on ``route`` (default: drawn from ``config.routes``)."""
         cfg, world = self.config, self.world
         rng = np.random.default_rng(seed)
-        self._route_index = int(rng.choice(cfg.routes)) if route is None else route
-        length = world.network.route(self._route_index).length
+        route = int(rng.choice(cfg.routes)) if route is None else route
+        length = world.network.route(route).length
         s = rng.uniform(0.0, 0.7 * length) if cfg.random_start else 0.0
         speed = rng.uniform(0.0, cfg.actions.speed_limit) if cfg.random_start else 0.0
-        world.reset(self._route_index, s=s, speed=speed, seed=int(rng.integers(2**31)))
+        world.reset(route, s=s, speed=speed, seed=int(rng.integers(2**31)))
         self._guide = PurePursuit(world.route, world.car.params, cfg.guide)
         self._steps_left = int(round(cfg.max_seconds / world.control_period))
         return self._observe(collided=False)[0]
@@ -165,7 +163,7 @@ class DrivingTask:
         world.step(table_controls(BRAKE if braked else table_index, speed, cfg.actions))
         self._steps_left -= 1
         collided = world.contacts.collided
-        observations, state = self._observe(collided)
+        observations, state, pose = self._observe(collided)
         d, phi = float(state.d[0]), float(state.phi[0])
         agreement = float(table_index == DRIVING_ACTIONS[guide])
         terms = {
@@ -184,7 +182,7 @@ class DrivingTask:
         else:
             reason = RUNNING
         truncated = reason == RUNNING and self._steps_left <= 0
-        x, y, _ = world.car.pose(world.data)
+        x, y, _ = pose
         info = {"reason": TIME_LIMIT if truncated else reason, "speed": world.car.speed(world.data),
                 "d": d, "phi": phi, "s": float(state.s[0]), "x": x, "y": y,
                 "guide_action": guide, "braked": float(braked)}
@@ -197,10 +195,6 @@ class DrivingTask:
         steer = self._guide.steer(world.car.pose(world.data), world.car.speed(world.data), world.progress)
         return int(np.argmin(np.abs(self._driving_steers - steer)))
 
-    @property
-    def route_index(self) -> int:
-        return self._route_index
-
     # --- what the ego sees --------------------------------------------------------------
 
     def _traffic_ahead(self, speed: float) -> bool:
@@ -212,26 +206,25 @@ class DrivingTask:
         return gap < self.config.brake_headway + speed ** 2 / (2.0 * 3.0)
 
     def _observe(self, collided: bool):
-        """(observations, Frenet state) now."""
+        """(observations, Frenet state, pose [x, y, yaw]) now."""
         world, cfg = self.world, self.config
         state = world.frenet()
+        ego = EgoState.of(world)
         speed = world.car.speed(world.data)
-        values = {"coll": float(collided), "d": state.d[0], "phi": self._waypoint_phi(state), "v": speed}
+        values = {"coll": float(collided), "d": state.d[0], "phi": self._waypoint_phi(state, ego.pose[2]), "v": speed}
         observations = {OBSERVATION_KEY: observation_vector(self.observation_specs[OBSERVATION_KEY], values)}
         if self.rig is not None:
-            ego = EgoState(world.car.pose(world.data), world.ego_front, world.route, world.progress)
             d_obs = perceive(self.rig.render(), world.network, ego, cfg.perception).d_obs
             if world.traffic is not None:
                 d_obs = min(d_obs, world.traffic.ego_stop_line())
             observations[BRAKING_KEY] = observation_vector(
                 self.observation_specs[BRAKING_KEY], {"d_obs": d_obs, "v": speed, "coll": float(collided)})
-        return observations, state
+        return observations, state, ego.pose
 
-    def _waypoint_phi(self, state) -> float:
-        """The car's yaw minus the route's heading ``heading_preview`` m ahead (rad, wrapped)."""
+    def _waypoint_phi(self, state, yaw: float) -> float:
+        """``yaw`` (rad) minus the route's heading ``heading_preview`` m ahead (rad, wrapped)."""
         route = self.world.route
         s = min(float(state.s[0]) + self.config.heading_preview, route.length)
-        yaw = self.world.car.pose(self.world.data)[2]
         return float(wrap_angle(yaw - route.path.heading(np.array([s]))[0]))
 
     def close(self) -> None:
