@@ -33,7 +33,8 @@ def _rollout_parser(sub) -> None:
                        description="The ego follows a route, driven by the classical controller (pure pursuit "
                                    "steering, PID speed) or by the trained supervisor; the chase view is "
                                    "written as an H.264 video.")
-    p.add_argument("--scene", default=defaults.scene, help="town or highway (default %(default)s)")
+    p.add_argument("--scene", default=None,
+                   help="town or highway (default: highway for the highway policies, else town)")
     p.add_argument("--route", type=int, default=defaults.route, help="route index (default %(default)s)")
     p.add_argument("--seconds", type=float, default=defaults.seconds,
                    help="simulated seconds to film (default %(default)s)")
@@ -51,8 +52,11 @@ def _rollout_parser(sub) -> None:
                    help="walkers on the town's sidewalks, crossing at crosswalks")
     p.add_argument("--ground-truth", action="store_true",
                    help="with --sensors: also show d_obs computed from the poses")
-    p.add_argument("--policy", choices=("classical", "supervisor"), default="classical",
-                   help="who drives: the classical controller or the trained supervisor (default %(default)s)")
+    p.add_argument("--policy", choices=("classical", "supervisor", "highway", "multilane"), default="classical",
+                   help="who drives: the classical controller, the trained supervisor (town), or a trained "
+                        "highway (seed 002) or multilane (seed 004) policy (default %(default)s)")
+    p.add_argument("--checkpoint", default=None, help="highway/multilane: policy file (default: shipped)")
+    p.add_argument("--safety", action="store_true", help="highway/multilane: add the collision-avoidance layer")
     _policy_paths(p)
 
 
@@ -64,10 +68,22 @@ def _policy_paths(p) -> None:
 
 
 def _run_rollout(args) -> int:
-    config = RolloutConfig(scene=args.scene, route=args.route, seconds=args.seconds, out=args.out,
+    highway_policy = args.policy in ("highway", "multilane")
+    scene = args.scene or ("highway" if highway_policy else RolloutConfig.scene)
+    config = RolloutConfig(scene=scene, route=args.route, seconds=args.seconds, out=args.out,
                            width=args.size[0], height=args.size[1], fps=args.fps, seed=args.seed,
                            shadows=args.shadows, sensors=args.sensors, ground_truth=args.ground_truth,
                            traffic=args.traffic, pedestrians=args.pedestrians)
+    if highway_policy:
+        from agents.film import film_highway
+        from agents.highway_eval import HighwayPolicy
+        from agents.safety import SafetyLayerConfig
+
+        policy = HighwayPolicy.load(args.policy, args.checkpoint)
+        result = film_highway(config, policy, SafetyLayerConfig(enabled=args.safety))
+        for key in ("video", "frames", "decisions", "ended"):
+            print(f"{key:12s} {result[key]}")
+        return 0
     if args.policy == "supervisor":
         from agents.drive import film_supervisor, load_supervisor
 
@@ -81,10 +97,13 @@ def _run_rollout(args) -> int:
 
 
 def _train_parser(sub) -> None:
-    p = sub.add_parser("train", help="train the braking or driving policy with DQN or Double DQN",
-                       description="Train a policy of seed 000. Defaults are the paper's Table II; change any "
-                                   "config field with key=value (e.g. dqn.lr=3e-4 task.traffic=0).")
-    p.add_argument("task", choices=("braking", "driving"))
+    from agents.config import TRAIN_CONFIGS
+
+    p = sub.add_parser("train", help="train a task's policy with DQN or Double DQN",
+                       description="Train a policy: braking or driving (seed 000, Table II defaults), highway "
+                                   "(seed 002, Table 3) or multilane (seed 004). Change any config field with "
+                                   "key=value (e.g. dqn.lr=3e-4 task.traffic=0).")
+    p.add_argument("task", choices=sorted(TRAIN_CONFIGS))
     p.add_argument("--algo", choices=("dqn", "ddqn"), default="ddqn", help="default %(default)s")
     p.add_argument("--frames", type=int, default=0, help="stop after this many frames (default: run.episodes)")
     p.add_argument("--seed", type=int, default=0)
@@ -115,10 +134,15 @@ def _run_train(args) -> int:
 def _eval_parser(sub) -> None:
     from agents.evaluate import POLICIES
 
-    p = sub.add_parser("eval", help="evaluate a policy: seed 000's Table 3 and its plots",
-                       description="Drive the town's routes (or face random placements, for braking) and print "
-                                   "success, collisions, mean |d| and mean |phi|; write PNG plots.")
-    p.add_argument("--policy", choices=POLICIES, default="supervisor")
+    p = sub.add_parser("eval", help="evaluate a policy: seed 000's Table 3, seed 002's density sweep, seed 004's "
+                                    "safety layer",
+                       description="town (default): drive the town's routes (or face random placements, for "
+                                   "braking) and print success, collisions, mean |d| and mean |phi|; write PNG "
+                                   "plots. highway: seed 002's evaluation at each traffic density, beside the "
+                                   "paper's Tables 4-7. multilane: seed 004's collisions per episode without and "
+                                   "with the collision-avoidance layer.")
+    p.add_argument("task", nargs="?", choices=("town", "highway", "multilane"), default="town")
+    p.add_argument("--policy", choices=POLICIES, default="supervisor", help="town: who drives")
     p.add_argument("--routes", type=int, default=3, help="the first N town routes (default %(default)s)")
     p.add_argument("--runs", type=int, default=20, help="runs per route (default %(default)s)")
     p.add_argument("--seed", type=int, default=0)
@@ -126,10 +150,41 @@ def _eval_parser(sub) -> None:
     p.add_argument("--pedestrians", type=int, default=30, help="walkers in town (default %(default)s)")
     p.add_argument("--safety", action="store_true", help="supervisor: add the rule-based time-to-collision brake")
     p.add_argument("--plots", default="runs/eval", help="folder for the PNG plots (default %(default)s)")
+    p.add_argument("--checkpoint", default=None, help="highway/multilane: policy file (default: shipped)")
+    p.add_argument("--random", action="store_true", help="highway/multilane: uniform-random meta-actions")
+    p.add_argument("--densities", type=int, nargs="+", default=[20, 40, 60, 80],
+                   help="highway: traffic counts (default %(default)s)")
+    p.add_argument("--episodes", type=int, default=100,
+                   help="highway/multilane: episodes per density (default %(default)s; the first 20 are "
+                        "also reported alone, as seed 002 does)")
     _policy_paths(p)
 
 
+def _run_highway_eval(args) -> int:
+    from agents.highway_eval import EVAL_SEED, HighwayPolicy, density_sweep, density_table, safety_rows, safety_table
+    from agents.safety import SafetyLayerConfig
+
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
+    if any(not 0 <= n <= 200 for n in args.densities):
+        raise ValueError(f"--densities must be vehicle counts in [0, 200], got {args.densities}")
+    policy = HighwayPolicy.load(args.task, args.checkpoint, args.random)
+    seed = EVAL_SEED + args.seed
+    print(f"policy       {policy.label}")
+    if args.task == "highway":
+        print(density_table(density_sweep(policy, tuple(args.densities), args.episodes, seed)))
+        if args.safety:  # at the highest density asked for
+            rows = safety_rows(policy, args.episodes, seed, vehicles=max(args.densities))
+            print(f"safety layer at {max(args.densities)} vehicles")
+            print(safety_table(rows, policy.label))
+    else:
+        print(safety_table(safety_rows(policy, args.episodes, seed, SafetyLayerConfig(enabled=True)), policy.label))
+    return 0
+
+
 def _run_eval(args) -> int:
+    if args.task != "town":
+        return _run_highway_eval(args)
     from agents.evaluate import evaluate_policy, summarise
     from agents.report import plot_d_phi, plot_trajectory, table
     from agents.supervisor import SafetyConfig
@@ -160,7 +215,13 @@ def main(argv: list[str] | None = None) -> int:
     _rollout_parser(sub)
     _train_parser(sub)
     _eval_parser(sub)
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    # key=value overrides may also follow the options (argparse stops a positional list at the first option).
+    stray = [e for e in extra if args.command != "train" or e.startswith("-") or "=" not in e]
+    if stray:
+        parser.error(f"unrecognized arguments: {' '.join(stray)}")
+    if extra:
+        args.overrides = [*args.overrides, *extra]
     run = {"rollout": _run_rollout, "train": _run_train, "eval": _run_eval}[args.command]
     try:
         return run(args)

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from agents.safety import SafetyLayerConfig
 from mjdrive.checks import check_range
 from mjdrive.configs import override
-from mjdrive.tasks import BrakingConfig, DrivingConfig
+from mjdrive.tasks import BrakingConfig, DrivingConfig, HighwayTaskConfig, MultilaneConfig
 
 ALGORITHMS = ("dqn", "ddqn")
 
@@ -27,6 +28,7 @@ class DQNConfig:
     eps_init: float = 0.7                  # Table II
     eps_end: float = 0.05
     eps_decay_frames: int = 20_000         # frames of linear decay from eps_init to eps_end
+    eps_decay_rate: float = 0.0            # if > 0: epsilon is multiplied by this each frame instead (seed 004)
     buffer_size: int = 500_000             # Table II
     hidden: tuple[int, ...] = (64, 64)     # MLP widths
     target_update_interval: int = 500      # gradient steps between hard target updates
@@ -41,6 +43,7 @@ class DQNConfig:
         check_range("dqn.eps_init", self.eps_init, 0.0, 1.0)
         check_range("dqn.eps_end", self.eps_end, 0.0, 1.0)
         check_range("dqn.eps_decay_frames", self.eps_decay_frames, 1, 10**9, integer=True)
+        check_range("dqn.eps_decay_rate", self.eps_decay_rate, 0.0, 1.0)
         check_range("dqn.buffer_size", self.buffer_size, 1, 10**8, integer=True)
         check_range("dqn.reward_scale", self.reward_scale, 1e-6, 1e3)
         check_range("dqn.target_update_interval", self.target_update_interval, 1, 10**7, integer=True)
@@ -120,7 +123,63 @@ class DrivingTrainConfig:
         self.run.validate()
 
 
-TRAIN_CONFIGS = {"braking": BrakingTrainConfig, "driving": DrivingTrainConfig}
+@dataclass(frozen=True)
+class HighwayTrainConfig:
+    """Training seed 002's highway policy: its Table 3, with Stable-Baselines3's DQN defaults
+    where the table is silent (the paper trained with SB3).
+
+    Table 3: MLP policy, learning rate 5e-4, buffer 15000, learning starts 100, batch 32,
+    gamma 0.7, train frequency 1, gradient steps 1, target update interval 50, 20000
+    timesteps. SB3 defaults: epsilon from 1.0 to 0.05 over the first 10 % of the run, Huber
+    loss, gradient norm clipped at 10, no reward scaling. The MLP is [256, 256] (rl-agents'
+    DQN for highway-env) rather than SB3's [64, 64]: with [64, 64] two seeds finished at 30 %
+    and 65 % success at 80 vehicles, with [256, 256] at 80 % and 90 % (docs/results.md).
+    """
+
+    task: HighwayTaskConfig = field(default_factory=HighwayTaskConfig)
+    dqn: DQNConfig = field(default_factory=lambda: DQNConfig(
+        lr=5e-4, buffer_size=15_000, batch_size=32, gamma=0.7, target_update_interval=50,
+        eps_init=1.0, eps_end=0.05, eps_decay_frames=2_000, reward_scale=1.0, hidden=(256, 256)))
+    # One gradient step per frame (train frequency 1, gradient steps 1), collected 4 worlds at a time.
+    run: RunConfig = field(default_factory=lambda: RunConfig(
+        frames=20_000, num_worlds=4, frames_per_batch=4, updates_per_batch=4, init_random_frames=100,
+        eval_interval=5_000, eval_episodes=8, checkpoint_interval=5_000))
+    safety: SafetyLayerConfig = field(default_factory=SafetyLayerConfig)
+
+    def validate(self) -> None:
+        self.task.validate()
+        self.dqn.validate()
+        self.run.validate()
+        self.safety.validate()
+
+
+@dataclass(frozen=True)
+class MultilaneTrainConfig:
+    """Training seed 004's policy. The paper gives only its exploration: epsilon from 0.9,
+    multiplied by 0.9992 each step; the rest is seed 002's Table 3 and network (the same
+    kind of highway decisions), 20000 steps being 200 of its 100-step episodes. Seed 004
+    trains with its collision-avoidance layer on (``safety.enabled``); the rewards, which
+    reach -150 per step, are scaled by 0.01 for the learner.
+    """
+
+    task: MultilaneConfig = field(default_factory=MultilaneConfig)
+    dqn: DQNConfig = field(default_factory=lambda: DQNConfig(
+        lr=5e-4, buffer_size=15_000, batch_size=32, gamma=0.7, target_update_interval=50,
+        eps_init=0.9, eps_end=0.0, eps_decay_rate=0.9992, reward_scale=0.01, hidden=(256, 256)))
+    run: RunConfig = field(default_factory=lambda: RunConfig(
+        frames=20_000, num_worlds=4, frames_per_batch=4, updates_per_batch=4, init_random_frames=100,
+        eval_interval=5_000, eval_episodes=8, checkpoint_interval=5_000))
+    safety: SafetyLayerConfig = field(default_factory=lambda: SafetyLayerConfig(enabled=True))
+
+    def validate(self) -> None:
+        self.task.validate()
+        self.dqn.validate()
+        self.run.validate()
+        self.safety.validate()
+
+
+TRAIN_CONFIGS = {"braking": BrakingTrainConfig, "driving": DrivingTrainConfig,
+                 "highway": HighwayTrainConfig, "multilane": MultilaneTrainConfig}
 
 
 def train_config(task: str, overrides: dict[str, str] | None = None):

@@ -29,8 +29,23 @@ def make_actor(spec, observation_key: str, action_spec, hidden: tuple[int, ...],
                        chosen_action_value_key=f"{prefix}chosen_action_value")
 
 
+class ExponentialEGreedy(EGreedyModule):
+    """Epsilon-greedy whose epsilon is multiplied by ``rate`` each frame, down to ``eps_end``
+    (seed 004: from 0.9 by 0.9992)."""
+
+    def __init__(self, spec, eps_init: float, eps_end: float, rate: float):
+        super().__init__(spec, eps_init=eps_init, eps_end=eps_end, annealing_num_steps=1)
+        self.rate = rate
+
+    def step(self, frames: int = 1) -> None:
+        self.eps.data.copy_(torch.maximum(self.eps_end, self.eps * self.rate ** frames))
+
+
 def make_exploration(action_spec, config: DQNConfig) -> EGreedyModule:
-    """Epsilon-greedy from ``eps_init`` to ``eps_end`` over ``eps_decay_frames``."""
+    """Epsilon-greedy from ``eps_init`` to ``eps_end``: linear over ``eps_decay_frames``, or
+    exponential at ``eps_decay_rate`` per frame when that is set."""
+    if config.eps_decay_rate > 0:
+        return ExponentialEGreedy(action_spec, config.eps_init, config.eps_end, config.eps_decay_rate)
     return EGreedyModule(action_spec, eps_init=config.eps_init, eps_end=config.eps_end,
                          annealing_num_steps=config.eps_decay_frames)
 

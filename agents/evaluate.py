@@ -16,9 +16,11 @@ from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
-from mjdrive.tasks.base import COLLISION, COMPLETED, REASONS, STOPPED
+from mjdrive.tasks.base import COLLISION, COMPLETED, REASONS, STOPPED, TIME_LIMIT
 
-SUCCESS = {"braking": STOPPED, "driving": COMPLETED}
+# The reason an episode ends in when it succeeded: stood near the car (braking), drove the
+# route (driving), drove the whole time without a crash (highway, multilane).
+SUCCESS = {"braking": STOPPED, "driving": COMPLETED, "highway": TIME_LIMIT, "multilane": TIME_LIMIT}
 
 
 @dataclass
@@ -91,6 +93,7 @@ class Summary:
     mean_abs_d: float         # m, over every step of every run (driving)
     mean_abs_phi: float       # rad
     median_final_gap: float   # m, braking: the true gap when the car stood still
+    mean_duration: float = float("nan")  # s an episode lasted (highway tasks)
 
 
 def summarise(task: str, episodes: list[Episode]) -> Summary:
@@ -100,8 +103,10 @@ def summarise(task: str, episodes: list[Episode]) -> Summary:
     d = np.concatenate([np.abs(e.trace["d"]) for e in episodes]) if "d" in episodes[0].trace else np.array([np.nan])
     phi = np.concatenate([np.abs(e.trace["phi"]) for e in episodes]) if "phi" in episodes[0].trace else np.array([np.nan])
     gaps = [e.trace["gap_true"][-1] for e in episodes if e.reason == STOPPED and "gap_true" in e.trace]
+    durations = [e.trace["time"][-1] for e in episodes if "time" in e.trace]
     return Summary(len(episodes), float(success), float(collisions), float(returns.mean()), float(returns.std()),
-                   float(np.mean(d)), float(np.mean(phi)), float(np.median(gaps)) if gaps else float("nan"))
+                   float(np.mean(d)), float(np.mean(phi)), float(np.median(gaps)) if gaps else float("nan"),
+                   float(np.mean(durations)) if durations else float("nan"))
 
 
 # --- mjdrive eval -----------------------------------------------------------------------------

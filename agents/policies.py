@@ -9,12 +9,15 @@ from torchrl.modules import QValueActor
 from agents.checkpoints import CheckpointError, PolicyFile, load_policy_file
 from agents.networks import q_network
 
-# The observation each task's policy reads, in the order its network expects.
+# The observation each task's policy reads, in the order its network expects; None: the names
+# follow the task config the policy was trained with (the highway tasks' tables).
 OBSERVATIONS = {
     "braking": ("braking_observation", ["d_obs", "v", "coll"]),
     "driving": ("driving_observation", ["coll", "d", "phi"]),
+    "highway": ("highway_observation", None),
+    "multilane": ("multilane_observation", None),
 }
-NUM_ACTIONS = {"braking": 2, "driving": 5}
+NUM_ACTIONS = {"braking": 2, "driving": 5, "highway": 5, "multilane": 5}
 
 
 def actor_from_policy(policy: PolicyFile) -> QValueActor:
@@ -33,10 +36,19 @@ def load_actor(path: str | Path, task: str,
                observation_names: list[str] | None = None) -> tuple[QValueActor, PolicyFile]:
     """Load the ``task`` policy at ``path``, checked against that task's observation and
     action count (``observation_names`` overrides the default names, e.g. with v)."""
+    if task not in OBSERVATIONS:
+        raise ValueError(f"task must be one of {sorted(OBSERVATIONS)}, got {task!r}")
     key, names = OBSERVATIONS[task]
     policy = load_policy_file(path, task=task, observation_key=key,
                               observation_names=observation_names, num_actions=NUM_ACTIONS[task])
-    if observation_names is None and policy.observation_names[:len(names)] != names:
+    if names is None:
+        from mjdrive.tasks import make_task
+
+        names = list(make_task(task, task_config_of(policy)).observation_specs[key].names)
+        if policy.observation_names != names:
+            raise CheckpointError(f"{path}: observation_names {policy.observation_names} do not match its "
+                                  f"task config's {names}")
+    elif observation_names is None and policy.observation_names[:len(names)] != names:
         raise CheckpointError(f"{path}: observation_names {policy.observation_names} do not start with {names}")
     return actor_from_policy(policy), policy
 

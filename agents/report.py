@@ -113,3 +113,36 @@ def plot_training(path: Path, runs: dict[str, Path], title: str) -> None:
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=7)
     _save(plt, fig, path)
+
+
+def plot_collision_rate(path: Path, runs: dict[str, Path], title: str) -> None:
+    """Collision rate over training (the last 20 episodes' share ending in a collision) per run."""
+    plt, fig = _figure()
+    ax = fig.add_subplot(1, 1, 1)
+    for label, csv_path in runs.items():
+        rows = [r for r in read_csv(csv_path) if "collision_rate_20" in r]
+        ax.plot([r["frames"] for r in rows], [100 * r["collision_rate_20"] for r in rows], lw=1.0, label=label)
+    ax.set_xlabel("frames (decisions)")
+    ax.set_ylabel("episodes ending in a collision (%, last 20)")
+    ax.set_ylim(0, 100)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=7)
+    _save(plt, fig, path)
+
+
+def plot_density(path: Path, success: dict[str, dict[int, float]], paper: dict[int, float], title: str) -> None:
+    """Success rate (%) against traffic count for each policy, with the paper's."""
+    plt, fig = _figure()
+    ax = fig.add_subplot(1, 1, 1)
+    for label, by_count in [("seed 002 (paper)", paper), *success.items()]:
+        counts = sorted(by_count)
+        ax.plot(counts, [100 * by_count[n] for n in counts], marker="o", lw=1.2, label=label,
+                ls="--" if label.startswith("seed 002") else "-")
+    ax.set_xlabel("vehicles")
+    ax.set_ylabel("success: 40 s without a crash (%)")
+    ax.set_ylim(0, 100)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=7)
+    _save(plt, fig, path)

@@ -43,9 +43,11 @@ from agents.dqn import (
     make_target_updater,
 )
 from agents.evaluate import run_episodes, summarise
+from agents.safety import SafetyLayer
 from mjdrive.configs import flatten
 from mjdrive.envs import make_env
 from mjdrive.files import write_text_atomically
+from mjdrive.tasks.base import COLLISION
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes never share seeds with training ones
 
@@ -128,11 +130,15 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
     env = TransformedEnv(make_env(task, config.task, run.num_worlds, seed + frames_done),
                          Compose(RewardSum(), RewardScaling(loc=0.0, scale=dqn.reward_scale)))
     eval_env = make_env(task, config.task, min(run.eval_episodes, run.num_worlds), seed + EVAL_SEED_OFFSET)
-    (observation_key,) = [k for k in env.observation_spec if k.endswith("_observation")]
+    observation_key = env.base_env.tasks[0].observation_key
     spec = env.base_env.tasks[0].observation_specs[observation_key]
     actor = make_actor(spec, observation_key, env.action_spec, dqn.hidden)
     exploration = make_exploration(env.action_spec, dqn)
     policy = make_policy(actor, exploration)
+    safety = getattr(config, "safety", None)
+    eval_actor = actor
+    if safety is not None and safety.enabled:  # seed 004: the rule acts in training and evaluation alike
+        policy, eval_actor = SafetyLayer(policy, safety), SafetyLayer(actor, safety)
     loss = make_loss(actor, env.action_spec, dqn, algo)
     target = make_target_updater(loss, dqn)
     optimizer = make_optimizer(loss, dqn)
@@ -173,10 +179,11 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
     def evaluate() -> dict:
         nonlocal best
         eval_env.set_seed(seed + EVAL_SEED_OFFSET)  # the same episodes at every evaluation, so they compare
-        summary = summarise(task, run_episodes(eval_env, actor, run.eval_episodes))
+        summary = summarise(task, run_episodes(eval_env, eval_actor, run.eval_episodes))
         row = {"frames": counters["frames"], "episodes": counters["episodes"], "success": summary.success,
                "collisions": summary.collisions, "mean_return": summary.mean_return,
-               "mean_abs_d": summary.mean_abs_d, "median_final_gap": summary.median_final_gap}
+               "mean_abs_d": summary.mean_abs_d, "median_final_gap": summary.median_final_gap,
+               "mean_duration": summary.mean_duration}
         eval_log.add(row)
         if (summary.success, summary.mean_return) > best:
             best = (summary.success, summary.mean_return)
@@ -186,6 +193,7 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
     collector = Collector(env, policy, frames_per_batch=run.frames_per_batch, total_frames=-1,
                           init_random_frames=max(0, run.init_random_frames - counters["frames"]))
     recent: list[float] = []
+    recent_collisions: list[float] = []
     last_eval, next_eval = {}, (counters["frames"] // run.eval_interval + 1) * run.eval_interval
     next_save = (counters["frames"] // run.checkpoint_interval + 1) * run.checkpoint_interval
     started = time.perf_counter() - counters["seconds"]
@@ -195,12 +203,15 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
     for data in collector:
         # store
         data = data.reshape(-1)
-        buffer.extend(data.exclude("info", ("next", "info"), "episode_reward", ("next", "episode_reward")))
+        buffer.extend(data.exclude("info", ("next", "info"), "episode_reward", ("next", "episode_reward"),
+                                   "safety_intervened"))
         counters["frames"] += data.numel()
         exploration.step(data.numel())
         done = data.get(("next", "done")).reshape(-1)
         finished = data.get(("next", "episode_reward")).reshape(-1)[done].tolist()
         recent = (recent + finished)[-20:]
+        crashed = (data.get(("next", "info", "reason")).reshape(-1)[done] == COLLISION).float().tolist()
+        recent_collisions = (recent_collisions + crashed)[-20:]
         counters["episodes"] += len(finished)
         # learn
         losses = []
@@ -220,6 +231,7 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
             train_log.add({"frames": counters["frames"], "episodes": counters["episodes"],
                            "seconds": round(counters["seconds"], 1), "epsilon": float(exploration.eps),
                            "episode_return": float(np.mean(finished)), "mean_return_20": float(np.mean(recent)),
+                           "collision_rate_20": float(np.mean(recent_collisions)),
                            "loss": float(np.mean(losses)) if losses else float("nan")})
         if counters["frames"] >= next_eval:
             last_eval = evaluate()

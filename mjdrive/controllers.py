@@ -130,3 +130,32 @@ class RouteFollower:
             target = min(target, max(0.0, speed + float(accel) * self.config.follow_horizon))
         throttle, brake = self.speed.pedals(target, speed, dt)
         return Controls(throttle=throttle, steer=self.steering.steer(pose, speed, s), brake=brake)
+
+
+class LaneKeeper:
+    """Pure-pursuit steering towards a lateral offset of a reference path: lane keeping,
+    and lane changes when the offset jumps to another lane's.
+
+    The goal point lies ``lookahead`` metres ahead of the car's projection on the
+    path, at the wanted offset; the lookahead grows with speed, which sets how
+    gently a lane change goes (about two lookahead times, centre to centre).
+    """
+
+    def __init__(self, reference, car: CarParams, lookahead_time: float = 1.5, lookahead_min: float = 10.0):
+        self.reference, self.car = reference, car
+        self.lookahead_time, self.lookahead_min = lookahead_time, lookahead_min
+
+    def steer(self, pose: np.ndarray, speed: float, offset: float) -> float:
+        """CARLA steer in [-1, 1] (negative = left) for pose [x, y, yaw] (m, rad), speed (m/s)
+        and the wanted lateral ``offset`` from the reference (m, left positive)."""
+        wheelbase = self.car.wheelbase
+        x, y, yaw = (float(v) for v in pose)
+        rear_x = x - 0.5 * wheelbase * math.cos(yaw)
+        rear_y = y - 0.5 * wheelbase * math.sin(yaw)
+        s, _, _ = self.reference.project(np.array([[x, y]]))
+        lookahead = max(self.lookahead_min, self.lookahead_time * abs(speed))
+        goal, _ = self.reference.pose_at(s + lookahead, np.array([offset]))
+        dx, dy = goal[0, 0] - rear_x, goal[0, 1] - rear_y
+        alpha = float(wrap_angle(math.atan2(dy, dx) - yaw))
+        delta = math.atan2(2.0 * wheelbase * math.sin(alpha), max(math.hypot(dx, dy), 1e-6))
+        return min(max(-delta / self.car.max_steer, -1.0), 1.0)

@@ -104,15 +104,41 @@ def test_train_config_defaults_are_table_ii_and_overrides_are_checked():
         train_config("driving", {"dqn.gamma": "1.5"})
 
 
-@pytest.mark.parametrize("task", ["braking", "driving"])
+@pytest.mark.parametrize("task", ["braking", "driving", "highway", "multilane"])
 def test_shipped_policies_load_and_say_what_made_them(task):
     from agents.drive import POLICY_DIR
+    from agents.policies import task_config_of
+    from mjdrive.configs import flatten
 
     path = POLICY_DIR / f"{task}_ddqn_seed0.pt"
     actor, policy = load_actor(path, task)
     assert (policy.task, policy.algo, policy.seed) == (task, "ddqn", 0)  # as the file is named
     assert policy.command.startswith(f"mjdrive train {task} --algo ddqn --seed 0")
     assert policy.config["run.frames"] == train_config(task).run.frames  # today's budget made it
-    assert path.stat().st_size < 100_000
-    td = actor(observations().select(policy.observation_key))
+    assert flatten(task_config_of(policy)) == flatten(train_config(task).task)  # today's task made it
+    assert path.stat().st_size < 400_000
+    size = len(policy.observation_names)
+    td = actor(TensorDict({policy.observation_key: torch.rand(16, size) * 20}, [16]))
     assert td["action"].max() < policy.num_actions
+
+
+def test_highway_policy_round_trip_and_its_observation_names_are_checked(tmp_path):
+    from mjdrive.configs import flatten
+    from mjdrive.tasks import HighwayTask
+
+    config = train_config("highway")
+    spec = HighwayTask(config.task).observation_specs["highway_observation"]
+    torch.manual_seed(0)
+    network = q_network(spec.low, spec.high, 5, (8, 8))
+    original = PolicyFile(task="highway", algo="dqn", observation_key="highway_observation",
+                          observation_names=list(spec.names), low=list(spec.low), high=list(spec.high),
+                          num_actions=5, hidden=[8, 8], state_dict=network.state_dict(), config=flatten(config),
+                          command="test", seed=1, frames=0, episodes=0)
+    original.save(tmp_path / "highway.pt")
+    actor, _ = load_actor(tmp_path / "highway.pt", "highway")
+    tables = TensorDict({"highway_observation": 10 * torch.randn(64, spec.size)}, [64])
+    assert torch.equal(actor(tables.clone())["action_value"], actor_from_policy(original)(tables)["action_value"])
+    original.observation_names = original.observation_names[::-1]  # a table in another order
+    original.save(tmp_path / "shuffled.pt")
+    with pytest.raises(CheckpointError, match="do not match its task config"):
+        load_actor(tmp_path / "shuffled.pt", "highway")

@@ -67,3 +67,19 @@ def test_evaluation_with_one_seed_gives_the_same_table_twice(tmp_path):
         tables.append(table([(label, summarise(task, eps)) for label, eps in results], task))
     assert tables[0] == tables[1]
     assert "random placements | 4 |" in tables[0]
+
+
+@pytest.mark.slow
+def test_short_highway_run_outlasts_the_random_policy(tmp_path):
+    from agents.highway_eval import HighwayPolicy, run_highway
+
+    overrides = {"run.frames": "6000", "run.eval_interval": "100000", "run.checkpoint_interval": "100000",
+                 "task.vehicles": "[60]"}
+    train("highway", "ddqn", 0, tmp_path / "run", overrides, progress=False)
+    trained = HighwayPolicy.load("highway", tmp_path / "run" / "policy.pt")
+    random = HighwayPolicy.load("highway", random=True)
+    survival = {}
+    for label, policy in (("trained", trained), ("random", random)):
+        episodes, _ = run_highway(policy, 12, seed=7, vehicles=60, progress=False)
+        survival[label] = summarise("highway", episodes).mean_duration
+    assert survival["trained"] > survival["random"] + 5.0, survival   # seconds of 40

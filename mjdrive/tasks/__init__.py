@@ -14,8 +14,16 @@ from mjdrive.tasks.actions import (
 from mjdrive.tasks.base import REASONS, ObservationSpec, StepResult, Task
 from mjdrive.tasks.braking import BrakingConfig, BrakingTask
 from mjdrive.tasks.driving import DrivingConfig, DrivingTask
+from mjdrive.tasks.highway import HighwayTask, HighwayTaskConfig
+from mjdrive.tasks.meta_actions import META_ACTIONS
+from mjdrive.tasks.multilane import MultilaneConfig, MultilaneTask
 
-TASKS = {"braking": (BrakingTask, BrakingConfig), "driving": (DrivingTask, DrivingConfig)}
+TASKS = {
+    "braking": (BrakingTask, BrakingConfig),        # seed 000
+    "driving": (DrivingTask, DrivingConfig),        # seed 000
+    "highway": (HighwayTask, HighwayTaskConfig),    # seed 002
+    "multilane": (MultilaneTask, MultilaneConfig),  # seed 004
+}
 
 
 def task_config(name: str):
@@ -24,7 +32,7 @@ def task_config(name: str):
 
 
 def make_task(name: str, config=None) -> Task:
-    """Build task ``name`` ('braking' or 'driving') with ``config`` (default: the paper's)."""
+    """Build task ``name`` (one of ``TASKS``) with ``config`` (default: the paper's)."""
     task_class, config_class = _entry(name)
     config = config if config is not None else config_class()
     if not isinstance(config, config_class):
@@ -49,6 +57,11 @@ __all__ = [
     "BrakingTask",
     "DrivingConfig",
     "DrivingTask",
+    "HighwayTask",
+    "HighwayTaskConfig",
+    "META_ACTIONS",
+    "MultilaneConfig",
+    "MultilaneTask",
     "ObservationSpec",
     "StepResult",
     "Task",

@@ -56,6 +56,7 @@ class Task(Protocol):
     """The interface :class:`mjdrive.envs.TaskEnv` relies on."""
 
     observation_specs: dict[str, ObservationSpec]
+    observation_key: str          # the entry of observation_specs its policy reads
     num_actions: int
     info_keys: tuple[str, ...]
 

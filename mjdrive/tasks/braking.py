@@ -94,6 +94,7 @@ def braking_observation_spec(perception: PerceptionConfig) -> ObservationSpec:
 class BrakingTask:
     """One world of the braking task; see the module docstring."""
 
+    observation_key = OBSERVATION_KEY  # what its policy reads
     info_keys = ("reason", "speed", "d_obs", "gap_true")
     num_actions = len(BRAKING_ACTIONS)
 

@@ -114,6 +114,7 @@ class DrivingConfig:
 class DrivingTask:
     """One world of the driving task; see the module docstring."""
 
+    observation_key = OBSERVATION_KEY  # what its policy reads
     info_keys = ("reason", "speed", "d", "phi", "s", "x", "y", "guide_action", "braked")
 
     def __init__(self, config: DrivingConfig | None = None):

@@ -111,11 +111,18 @@ class HighwayTraffic:
         self.time = 0.0
         self._until_decision = 0.0
         self.rng = np.random.default_rng(0)
+        self.vehicles = config.vehicles
+        """How many vehicles :meth:`spawn` places (``config.vehicles`` unless :meth:`set_vehicles`)."""
         self.ego_leader: tuple[float, float] = (NO_LEADER_GAP, 0.0)
         """(gap m, speed m/s) of what was ahead of the ego at the last step, for
         classical controllers and ground truth (a learning agent uses its sensors)."""
 
     # --- populating ------------------------------------------------------------------------
+
+    def set_vehicles(self, count: int) -> None:
+        """Spawn ``count`` vehicles from the next reset on (at most the capacity)."""
+        check_range("vehicles", count, 0, self.capacity, integer=True)
+        self.vehicles = int(count)
 
     def reset(self, ego_pose: np.ndarray, ego_speed: float, seed: int | None = None) -> None:
         """Remove everyone, then spawn ``config.vehicles`` around the ego at pose
@@ -127,13 +134,13 @@ class HighwayTraffic:
         self.step(dt, self.ego_on_road(ego_pose, ego_speed))
 
     def spawn(self, ego: EgoOnRoad, seed: int | None = None) -> None:
-        """Remove everyone, then spawn ``config.vehicles`` around the ego, deterministic in ``seed``."""
+        """Remove everyone, then spawn :attr:`vehicles` around the ego, deterministic in ``seed``."""
         self.rng = np.random.default_rng(seed)
         self.active[:] = False
         self.time = 0.0
         self._until_decision = 0.0
         self.since_change[:] = self.config.mobil.cooldown
-        lanes, s = self._spawn_slots(ego, self.config.vehicles)
+        lanes, s = self._spawn_slots(ego, self.vehicles)
         self._insert(lanes, s, self.rng.uniform(*self.config.desired_speed, len(s)), ego)
         self.ego_leader = self._leader_of(ego, self._entries(ego))
 

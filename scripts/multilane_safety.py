@@ -1,0 +1,78 @@
+"""Seed 004 measured: collisions per episode with and without the collision-avoidance layer.
+
+Trains the multilane policy twice with the project's own command, with the
+layer on (seed 004's setting, the default) and off (``safety.enabled=false``),
+skipping runs already finished; then evaluates each trained policy and the
+uniform-random policy without and with the layer on the same episodes, and
+plots the collision rate over training of both runs. Rerun with:
+
+    python scripts/multilane_safety.py [--seed 0] [--episodes 50] [--out docs/images/results]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from pathlib import Path
+
+import mjdrive  # noqa: F401  (EGL before MuJoCo)
+from agents.checkpoints import load_policy_file
+from agents.config import train_config
+from agents.highway_eval import HighwayPolicy, safety_rows, safety_table
+from agents.report import plot_collision_rate
+
+RUNS = Path("runs")
+
+
+def run_dir(layer: bool, seed: int) -> Path:
+    return RUNS / f"multilane_ddqn_seed{seed}" if layer else RUNS / f"multilane_ddqn_nolayer_seed{seed}"
+
+
+def train(layer: bool, seed: int) -> None:
+    out = run_dir(layer, seed)
+    budget = train_config("multilane").run.frames
+    if (out / "policy.pt").exists() and load_policy_file(out / "policy.pt").frames >= budget:
+        return
+    command = [sys.executable, "-m", "agents.cli", "train", "multilane", "--algo", "ddqn", "--seed", str(seed),
+               "--out", str(out)] + ([] if layer else ["safety.enabled=false"])
+    if (out / "state.pt").exists():
+        command.append("--resume")
+    with open(RUNS / f"{out.name}.log", "w") as log:
+        subprocess.run(command, check=True, stdout=log, stderr=subprocess.STDOUT)
+
+
+def evaluate(path: Path | None, episodes: int) -> list[tuple[str, dict]]:
+    """Seed 004's comparison for the policy file at ``path`` (None: uniform-random actions)."""
+    policy = HighwayPolicy.load("multilane", path, random=path is None)
+    return safety_rows(policy, episodes, progress=False)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument("--out", default="docs/images/results", help="folder for the learning-curve PNG")
+    args = parser.parse_args()
+    RUNS.mkdir(exist_ok=True)
+    with ThreadPoolExecutor(2) as pool:  # each job is a training process
+        list(pool.map(lambda layer: train(layer, args.seed), (True, False)))
+    paths = [None, run_dir(True, args.seed) / "policy.pt", run_dir(False, args.seed) / "policy.pt"]
+    labels = ["random", "DDQN trained with the layer", "DDQN trained without it"]
+    # Evaluations run in worker processes: in threads they would share one interpreter lock.
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        tables = list(pool.map(evaluate, paths, [args.episodes] * len(paths)))
+    for label, rows in zip(labels, tables):
+        print(safety_table(rows, label))
+        print()
+    path = Path(args.out) / "multilane_collision_rate.png"
+    plot_collision_rate(path, {label: run_dir(layer, args.seed) / "train.csv"
+                               for label, layer in zip(labels[1:], (True, False))},
+                        f"seed 004 task: collision rate over training (DDQN, seed {args.seed})")
+    print(f"plot         {path}")
+
+
+if __name__ == "__main__":
+    main()
