@@ -8,6 +8,7 @@ one epsilon; here it is the start of a linear decay (to ``eps_end`` over
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from agents.safety import SafetyLayerConfig
@@ -16,6 +17,14 @@ from mjdrive.configs import override
 from mjdrive.tasks import BrakingConfig, DrivingConfig, HighwayTaskConfig, MultilaneConfig
 
 ALGORITHMS = ("dqn", "ddqn")
+
+
+class _ValidatesParts:
+    """A training config is valid when each of its parts (task, dqn, run, safety) is."""
+
+    def validate(self) -> None:
+        for part in dataclasses.fields(self):
+            getattr(self, part.name).validate()
 
 
 @dataclass(frozen=True)
@@ -85,7 +94,7 @@ class RunConfig:
 
 
 @dataclass(frozen=True)
-class BrakingTrainConfig:
+class BrakingTrainConfig(_ValidatesParts):
     """Training the braking policy (seed 000 IV.D.a).
 
     Two of Table II's values change, each for a measured reason (docs/results.md):
@@ -99,14 +108,10 @@ class BrakingTrainConfig:
     dqn: DQNConfig = field(default_factory=lambda: DQNConfig(lr=5e-4))
     run: RunConfig = field(default_factory=lambda: RunConfig(frames=80_000, eval_episodes=20))
 
-    def validate(self) -> None:
-        self.task.validate()
-        self.dqn.validate()
-        self.run.validate()
 
 
 @dataclass(frozen=True)
-class DrivingTrainConfig:
+class DrivingTrainConfig(_ValidatesParts):
     """Training the driving policy (seed 000 IV.D.b), with Table II's values except its length:
     100 episodes took anywhere from 40k to 93k frames in our runs (early episodes that leave
     the road are short), so the budget is 100k frames, about Table II's 100 episodes of a
@@ -117,14 +122,25 @@ class DrivingTrainConfig:
     dqn: DQNConfig = field(default_factory=DQNConfig)
     run: RunConfig = field(default_factory=lambda: RunConfig(frames=100_000, eval_episodes=8, eval_interval=10_000))
 
-    def validate(self) -> None:
-        self.task.validate()
-        self.dqn.validate()
-        self.run.validate()
+
+
+def table_3_dqn(**changes) -> DQNConfig:
+    """Seed 002 Table 3's learner (see :class:`HighwayTrainConfig`), with ``changes``."""
+    values = dict(lr=5e-4, buffer_size=15_000, batch_size=32, gamma=0.7, target_update_interval=50,
+                  eps_init=1.0, eps_end=0.05, eps_decay_frames=2_000, reward_scale=1.0, hidden=(256, 256))
+    return DQNConfig(**{**values, **changes})
+
+
+def table_3_run(**changes) -> RunConfig:
+    """Seed 002 Table 3's schedule: 20000 decisions, learning from the 100th, one gradient step per
+    decision (train frequency 1, gradient steps 1), collected 4 worlds at a time."""
+    values = dict(frames=20_000, num_worlds=4, frames_per_batch=4, updates_per_batch=4, init_random_frames=100,
+                  eval_interval=5_000, eval_episodes=8, checkpoint_interval=5_000)
+    return RunConfig(**{**values, **changes})
 
 
 @dataclass(frozen=True)
-class HighwayTrainConfig:
+class HighwayTrainConfig(_ValidatesParts):
     """Training seed 002's highway policy: its Table 3, with Stable-Baselines3's DQN defaults
     where the table is silent (the paper trained with SB3).
 
@@ -137,24 +153,13 @@ class HighwayTrainConfig:
     """
 
     task: HighwayTaskConfig = field(default_factory=HighwayTaskConfig)
-    dqn: DQNConfig = field(default_factory=lambda: DQNConfig(
-        lr=5e-4, buffer_size=15_000, batch_size=32, gamma=0.7, target_update_interval=50,
-        eps_init=1.0, eps_end=0.05, eps_decay_frames=2_000, reward_scale=1.0, hidden=(256, 256)))
-    # One gradient step per frame (train frequency 1, gradient steps 1), collected 4 worlds at a time.
-    run: RunConfig = field(default_factory=lambda: RunConfig(
-        frames=20_000, num_worlds=4, frames_per_batch=4, updates_per_batch=4, init_random_frames=100,
-        eval_interval=5_000, eval_episodes=8, checkpoint_interval=5_000))
+    dqn: DQNConfig = field(default_factory=lambda: table_3_dqn())
+    run: RunConfig = field(default_factory=lambda: table_3_run())
     safety: SafetyLayerConfig = field(default_factory=SafetyLayerConfig)
-
-    def validate(self) -> None:
-        self.task.validate()
-        self.dqn.validate()
-        self.run.validate()
-        self.safety.validate()
 
 
 @dataclass(frozen=True)
-class MultilaneTrainConfig:
+class MultilaneTrainConfig(_ValidatesParts):
     """Training seed 004's policy. The paper gives only its exploration: epsilon from 0.9,
     multiplied by 0.9992 each step; the rest is seed 002's Table 3 and network (the same
     kind of highway decisions), 20000 steps being 200 of its 100-step episodes. Seed 004
@@ -163,19 +168,10 @@ class MultilaneTrainConfig:
     """
 
     task: MultilaneConfig = field(default_factory=MultilaneConfig)
-    dqn: DQNConfig = field(default_factory=lambda: DQNConfig(
-        lr=5e-4, buffer_size=15_000, batch_size=32, gamma=0.7, target_update_interval=50,
-        eps_init=0.9, eps_end=0.0, eps_decay_rate=0.9992, reward_scale=0.01, hidden=(256, 256)))
-    run: RunConfig = field(default_factory=lambda: RunConfig(
-        frames=20_000, num_worlds=4, frames_per_batch=4, updates_per_batch=4, init_random_frames=100,
-        eval_interval=5_000, eval_episodes=8, checkpoint_interval=5_000))
+    dqn: DQNConfig = field(default_factory=lambda: table_3_dqn(
+        eps_init=0.9, eps_end=0.0, eps_decay_rate=0.9992, reward_scale=0.01))
+    run: RunConfig = field(default_factory=lambda: table_3_run())
     safety: SafetyLayerConfig = field(default_factory=lambda: SafetyLayerConfig(enabled=True))
-
-    def validate(self) -> None:
-        self.task.validate()
-        self.dqn.validate()
-        self.run.validate()
-        self.safety.validate()
 
 
 TRAIN_CONFIGS = {"braking": BrakingTrainConfig, "driving": DrivingTrainConfig,

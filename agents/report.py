@@ -122,12 +122,7 @@ def plot_collision_rate(path: Path, runs: dict[str, Path], title: str) -> None:
     for label, csv_path in runs.items():
         rows = [r for r in read_csv(csv_path) if "collision_rate_20" in r]
         ax.plot([r["frames"] for r in rows], [100 * r["collision_rate_20"] for r in rows], lw=1.0, label=label)
-    ax.set_xlabel("frames (decisions)")
-    ax.set_ylabel("episodes ending in a collision (%, last 20)")
-    ax.set_ylim(0, 100)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=7)
+    _percent_axes(ax, "frames (decisions)", "episodes ending in a collision (%, last 20)", title)
     _save(plt, fig, path)
 
 
@@ -139,10 +134,15 @@ def plot_density(path: Path, success: dict[str, dict[int, float]], paper: dict[i
         counts = sorted(by_count)
         ax.plot(counts, [100 * by_count[n] for n in counts], marker="o", lw=1.2, label=label,
                 ls="--" if label.startswith("seed 002") else "-")
-    ax.set_xlabel("vehicles")
-    ax.set_ylabel("success: 40 s without a crash (%)")
+    _percent_axes(ax, "vehicles", "success: 40 s without a crash (%)", title)
+    _save(plt, fig, path)
+
+
+def _percent_axes(ax, xlabel: str, ylabel: str, title: str) -> None:
+    """Labels, a 0-100 % range, a light grid and the legend."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.set_ylim(0, 100)
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=7)
-    _save(plt, fig, path)

@@ -73,10 +73,11 @@ def highway_env_rate(count: int, decisions: int, rng) -> float:
 
 def learner_step_seconds(updates: int = 300) -> float:
     """CPU seconds of one Double DQN gradient step on a batch of 32 highway transitions."""
-    from agents.config import train_config
-    from agents.dqn import make_actor, make_loss, make_optimizer
     from tensordict import TensorDict
     from torchrl.data import Categorical
+
+    from agents.config import train_config
+    from agents.dqn import make_actor, make_loss, make_optimizer
 
     config = train_config("highway")
     spec = HighwayTask(config.task).observation_specs["highway_observation"]

@@ -12,9 +12,9 @@ plots the collision rate over training of both runs. Rerun with:
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import subprocess
 import sys
-import multiprocessing
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
