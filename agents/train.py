@@ -1,4 +1,4 @@
-"""Training a braking or driving policy with DQN or Double DQN.
+"""Training a task's policy (braking, driving, highway, multilane) with DQN or Double DQN.
 
 The loop reads in the order things happen (as CleanRL's ``dqn.py``): collect
 a batch with the epsilon-greedy policy, store it, decay epsilon, take some

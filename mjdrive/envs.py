@@ -6,7 +6,7 @@ process with several worlds beats several processes; on bigger machines
 ``ParallelEnv`` serves copies built by the picklable :class:`TaskFactory`.
 
 Keys: one observation per task key (``braking_observation``,
-``driving_observation``), ``action`` (an index into the task's actions),
+``driving_observation``, ``highway_observation`` and ``leader``, ...), ``action`` (an index into the task's actions),
 ``reward``, ``done``/``terminated``/``truncated``, and ``info`` (what each
 step did: ``reason``, speed, d, ... as floats) for evaluation.
 """
