@@ -42,9 +42,9 @@ def load_actor(path: str | Path, task: str,
     policy = load_policy_file(path, task=task, observation_key=key,
                               observation_names=observation_names, num_actions=NUM_ACTIONS[task])
     if names is None:
-        from mjdrive.tasks import make_task
+        from mjdrive.tasks import TASKS
 
-        names = list(make_task(task, task_config_of(policy)).observation_specs[key].names)
+        names = list(TASKS[task][0].policy_spec(task_config_of(policy)).names)
         if policy.observation_names != names:
             raise CheckpointError(f"{path}: observation_names {policy.observation_names} do not match its "
                                   f"task config's {names}")

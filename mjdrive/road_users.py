@@ -49,7 +49,9 @@ class RoadUsers:
         self._conaffinity = model.body_conaffinity[bodies].copy()
         # MuJoCo's broad phase filters geoms by their own flags, so the cars' geoms are switched too.
         self._car_geoms = np.flatnonzero(np.isin(model.geom_bodyid, bodies))
-        self._geom_owner = np.searchsorted(bodies, model.geom_bodyid[self._car_geoms]) if cars else self._car_geoms
+        car_of_body = np.full(model.nbody, -1)
+        car_of_body[bodies] = np.arange(cars)
+        self._geom_owner = car_of_body[model.geom_bodyid[self._car_geoms]]
         self._geom_contype = model.geom_contype[self._car_geoms].copy()
         self._geom_conaffinity = model.geom_conaffinity[self._car_geoms].copy()
         lamps = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, signal_geom(k))

@@ -31,6 +31,7 @@ from agents.config import train_config
 from agents.evaluate import summarise
 from agents.highway_eval import PAPER, HighwayPolicy, density_sweep
 from agents.report import plot_collision_rate, plot_density
+from mjdrive.files import write_text_atomically
 
 RUNS = Path("runs")
 DENSITIES = (20, 40, 60, 80)
@@ -67,7 +68,7 @@ def evaluate(algo: str, seed: int, episodes: int) -> dict:
         for label, subset in (("20", eps[:20]), ("all", eps)):
             s = summarise("highway", subset)
             scores[n][label] = {"success": s.success, "reward": s.mean_return, "duration": s.mean_duration}
-    cache.write_text(json.dumps(scores))
+    write_text_atomically(cache, json.dumps(scores))
     return scores
 
 

@@ -179,6 +179,7 @@ class MetaActionTask:
         self.others: RoadState | None = None
         self._previous_speed, self._previous_time = 0.0, 0.0
         self.accel = 0.0  # m/s^2 over the last decision
+        self._leader = (LEADER_RANGE, 0.0)
 
     # --- episodes -----------------------------------------------------------------------
 
@@ -199,8 +200,7 @@ class MetaActionTask:
     def step(self, action: int) -> StepResult:
         """Apply meta-action ``action`` and drive one decision period (or until a collision)."""
         cfg, world = self.config, self.world
-        before = self.ego
-        gap_before = self.leader()[0]
+        before, gap_before = self.ego, self.leader()[0]
         applied = self.driver.act(action)
         collided = False
         for _ in range(self._controls_per_decision):
@@ -232,11 +232,13 @@ class MetaActionTask:
         speed, elapsed = float(self.ego.speed[0]), world.time - self._previous_time
         self.accel = (speed - self._previous_speed) / elapsed if elapsed > 1e-9 else 0.0
         self._previous_speed, self._previous_time = speed, world.time
+        gap, leader_speed = leader(self.ego, self.others, self.car_length, LEADER_RANGE)
+        self._leader = (min(gap, LEADER_RANGE), leader_speed)
 
     def leader(self) -> tuple[float, float]:
-        """(gap m, speed m/s) of the car ahead in the ego's lane, the gap capped at LEADER_RANGE."""
-        gap, speed = leader(self.ego, self.others, self.car_length, LEADER_RANGE)
-        return min(gap, LEADER_RANGE), speed
+        """(gap m, speed m/s) of the car ahead in the ego's lane at the last read, the gap capped at
+        LEADER_RANGE."""
+        return self._leader
 
     def _observations(self) -> dict[str, np.ndarray]:
         gap, leader_speed = self.leader()
@@ -262,10 +264,12 @@ class HighwayTask(MetaActionTask):
         config = config or HighwayTaskConfig()
         config.validate()
         super().__init__(config, config.traffic())
-        self.observation_specs = {
-            OBSERVATION_KEY: kinematics_spec(config.observation, config.lanes, self.lane_width),
-            LEADER_KEY: leader_spec(),
-        }
+        self.observation_specs = {OBSERVATION_KEY: self.policy_spec(config), LEADER_KEY: leader_spec()}
+
+    @staticmethod
+    def policy_spec(config: HighwayTaskConfig) -> ObservationSpec:
+        """The policy's observation for ``config``, known without building a world."""
+        return kinematics_spec(config.observation, config.lanes, HighwayConfig().lane_width)
 
     def _observe(self) -> np.ndarray:
         spec = self.observation_specs[OBSERVATION_KEY]

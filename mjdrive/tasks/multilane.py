@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mjdrive.checks import check_interval, check_range
+from mjdrive.tasks.base import ObservationSpec
 from mjdrive.tasks.highway import LEADER_KEY, MetaActionTask, leader_spec
 from mjdrive.tasks.meta_actions import MetaActionConfig
 from mjdrive.tasks.neighbours import surrounding, surrounding_spec
@@ -142,28 +143,33 @@ class MultilaneTask(MetaActionTask):
         config = config or MultilaneConfig()
         config.validate()
         super().__init__(config, config.traffic())
-        self.observation_specs = {
-            OBSERVATION_KEY: surrounding_spec(config.sensing_range, 40.0, config.lanes),
-            LEADER_KEY: leader_spec(),
-        }
+        self.observation_specs = {OBSERVATION_KEY: self.policy_spec(config), LEADER_KEY: leader_spec()}
+
+    @staticmethod
+    def policy_spec(config: MultilaneConfig) -> ObservationSpec:
+        """The policy's observation for ``config``, known without building a world."""
+        return surrounding_spec(config.sensing_range, 40.0, config.lanes)
 
     def _vehicles(self, rng) -> int:
         return self.config.initial_vehicles
 
-    def _six(self) -> np.ndarray:
-        return surrounding(self.ego, self.others, self.config.lanes, self.config.sensing_range, self.car_length)
+    def _measure(self) -> None:
+        super()._measure()
+        self.six = surrounding(self.ego, self.others, self.config.lanes, self.config.sensing_range,
+                               self.car_length)
+        """Gap and speed of the six surrounding vehicles at the last read, (6, 2)."""
 
     def _lane_from_right(self) -> int:
         return self.config.lanes - 1 - int(self.ego.lane[0])
 
     def _observe(self) -> np.ndarray:
         spec = self.observation_specs[OBSERVATION_KEY]
-        vector = np.concatenate([self._six().ravel(),
+        vector = np.concatenate([self.six.ravel(),
                                  [float(self.ego.speed[0]), self.accel, float(self._lane_from_right())]])
         return np.clip(vector, spec.low, spec.high).astype(np.float32)
 
     def _reward(self, collided: bool, overtook: bool) -> tuple[float, dict[str, float]]:
-        six = self._six()
+        six = self.six
         value, row = multilane_reward(self.config.reward, collided, float(self.ego.speed[0]), self.accel,
                                       self._lane_from_right(), self.config.lanes, six[0, 0], six[4, 0])
         return value, {"row": float(row)}
