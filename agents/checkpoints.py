@@ -14,7 +14,7 @@ Both are written to a temporary name and renamed.
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +32,12 @@ class CheckpointError(ValueError):
 
 @dataclass
 class PolicyFile:
-    """The contents of a policy file."""
+    """The contents of a policy file.
+
+    ``observation_names``, ``low`` and ``high`` describe the network's vector input: the whole
+    observation of an MLP, or the speed beside a CNN's image (whose key is then
+    ``observation_key`` and whose shape ``image_shape``).
+    """
 
     task: str
     algo: str
@@ -48,6 +53,13 @@ class PolicyFile:
     seed: int
     frames: int
     episodes: int
+    network: str = "mlp"                                   # agents.networks.NETWORKS
+    input_keys: list[str] = field(default_factory=list)    # every key the network reads ([] = [observation_key])
+    image_shape: list[int] = field(default_factory=list)   # (C, H, W) of the image input of a CNN
+
+    def __post_init__(self):
+        if not self.input_keys:
+            self.input_keys = [self.observation_key]
 
     def save(self, path: str | Path) -> None:
         payload = {"format": POLICY_FORMAT, **self.__dict__}
@@ -70,14 +82,23 @@ def load_policy_file(path: str | Path, task: str | None = None, observation_key:
     for name, want in expected.items():
         if want is not None and payload[name] != want:
             raise CheckpointError(f"{path}: {name} is {payload[name]!r}, expected {want!r}")
-    fields = {k: payload[k] for k in PolicyFile.__dataclass_fields__}
-    policy = PolicyFile(**fields)
+    fields = {k: payload[k] for k in PolicyFile.__dataclass_fields__ if k in payload}
+    try:
+        policy = PolicyFile(**fields)
+    except TypeError as error:  # a required field is missing
+        raise CheckpointError(f"{path}: not a complete policy file ({error})") from None
     _check_shapes(policy, path)
     return policy
 
 
 def _check_shapes(policy: PolicyFile, path) -> None:
-    """The weights must match the stated observation size, widths and action count."""
+    """The weights must match the stated observation size, widths and action count (an MLP's,
+    layer by layer; a CNN's are checked when they are loaded into the network they describe)."""
+    if policy.network != "mlp":
+        if len(policy.image_shape) != 3 or len(policy.input_keys) != 2:
+            raise CheckpointError(f"{path}: a {policy.network} policy needs an image_shape (C, H, W) and two "
+                                  f"input_keys, got {policy.image_shape} and {policy.input_keys}")
+        return
     widths = [len(policy.observation_names), *policy.hidden, policy.num_actions]
     weights = [v for k, v in policy.state_dict.items() if k.endswith("weight")]
     shapes = [tuple(w.shape) for w in weights]

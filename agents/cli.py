@@ -16,6 +16,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from mjdrive.roads.town import STRAIGHT_ROUTES
 from mjdrive.rollout import RolloutConfig, run_rollout
 
 
@@ -35,7 +36,8 @@ def _rollout_parser(sub) -> None:
                                    "written as an H.264 video.")
     p.add_argument("--scene", default=None,
                    help="town or highway (default: highway for the highway policies, else town)")
-    p.add_argument("--route", type=int, default=defaults.route, help="route index (default %(default)s)")
+    p.add_argument("--route", type=int, default=None,
+                   help=f"route index (default {defaults.route}; for --policy pixels the first straight route, 3)")
     p.add_argument("--seconds", type=float, default=defaults.seconds,
                    help="simulated seconds to film (default %(default)s)")
     p.add_argument("--out", default=defaults.out, help="output video path (default %(default)s)")
@@ -52,10 +54,13 @@ def _rollout_parser(sub) -> None:
                    help="walkers on the town's sidewalks, crossing at crosswalks")
     p.add_argument("--ground-truth", action="store_true",
                    help="with --sensors: also show d_obs computed from the poses")
-    p.add_argument("--policy", choices=("classical", "supervisor", "highway", "multilane"), default="classical",
-                   help="who drives: the classical controller, the trained supervisor (town), or a trained "
-                        "highway (seed 002) or multilane (seed 004) policy (default %(default)s)")
-    p.add_argument("--checkpoint", default=None, help="highway/multilane: policy file (default: shipped)")
+    p.add_argument("--policy", choices=("classical", "supervisor", "highway", "multilane", "pixels", "rays"),
+                   default="classical",
+                   help="who drives: the classical controller, the trained supervisor (town), a trained "
+                        "highway (seed 002) or multilane (seed 004) policy, the camera steering policy (seed 003, "
+                        "a straight route 3-6) or the ray destination seeker (seed 001) (default %(default)s)")
+    p.add_argument("--checkpoint", default=None,
+                   help="highway/multilane/pixels/rays: policy file (default: shipped)")
     p.add_argument("--safety", action="store_true", help="highway/multilane: add the collision-avoidance layer")
     _policy_paths(p)
 
@@ -70,7 +75,10 @@ def _policy_paths(p) -> None:
 def _run_rollout(args) -> int:
     highway_policy = args.policy in ("highway", "multilane")
     scene = args.scene or ("highway" if highway_policy else RolloutConfig.scene)
-    config = RolloutConfig(scene=scene, route=args.route, seconds=args.seconds, out=args.out,
+    route = args.route
+    if route is None:
+        route = STRAIGHT_ROUTES[0] if args.policy == "pixels" else RolloutConfig.route
+    config = RolloutConfig(scene=scene, route=route, seconds=args.seconds, out=args.out,
                            width=args.size[0], height=args.size[1], fps=args.fps, seed=args.seed,
                            shadows=args.shadows, sensors=args.sensors, ground_truth=args.ground_truth,
                            traffic=args.traffic, pedestrians=args.pedestrians)
@@ -81,6 +89,14 @@ def _run_rollout(args) -> int:
 
         policy = HighwayPolicy.load(args.policy, args.checkpoint)
         result = film_highway(config, policy, SafetyLayerConfig(enabled=args.safety))
+        for key in ("video", "frames", "decisions", "ended"):
+            print(f"{key:12s} {result[key]}")
+        return 0
+    if args.policy in ("pixels", "rays"):
+        from agents.film import film_sensor_policy
+        from agents.sensor_eval import SensorPolicy
+
+        result = film_sensor_policy(config, SensorPolicy.load(args.policy, args.checkpoint))
         for key in ("video", "frames", "decisions", "ended"):
             print(f"{key:12s} {result[key]}")
         return 0
@@ -140,8 +156,10 @@ def _eval_parser(sub) -> None:
                                    "braking) and print success, collisions, mean |d| and mean |phi|; write PNG "
                                    "plots. highway: seed 002's evaluation at each traffic density, beside the "
                                    "paper's Tables 4-7. multilane: seed 004's collisions per episode without and "
-                                   "with the collision-avoidance layer.")
-    p.add_argument("task", nargs="?", choices=("town", "highway", "multilane"), default="town")
+                                   "with the collision-avoidance layer. pixels (seed 003) and rays (seed 001): "
+                                   "collision rate, lane deviation, episode length and return, or reaching the "
+                                   "destination, beside a uniform-random policy on the same episodes.")
+    p.add_argument("task", nargs="?", choices=("town", "highway", "multilane", "pixels", "rays"), default="town")
     p.add_argument("--policy", choices=POLICIES, default="supervisor", help="town: who drives")
     p.add_argument("--routes", type=int, default=3, help="the first N town routes (default %(default)s)")
     p.add_argument("--runs", type=int, default=20, help="runs per route (default %(default)s)")
@@ -150,13 +168,16 @@ def _eval_parser(sub) -> None:
     p.add_argument("--pedestrians", type=int, default=30, help="walkers in town (default %(default)s)")
     p.add_argument("--safety", action="store_true", help="supervisor: add the rule-based time-to-collision brake")
     p.add_argument("--plots", default="runs/eval", help="folder for the PNG plots (default %(default)s)")
-    p.add_argument("--checkpoint", default=None, help="highway/multilane: policy file (default: shipped)")
+    p.add_argument("--checkpoint", default=None,
+                   help="highway/multilane/pixels/rays: policy file (default: shipped)")
     p.add_argument("--random", action="store_true", help="highway/multilane: uniform-random meta-actions")
+    p.add_argument("--latency", action="store_true",
+                   help="pixels: also time greedy inference per frame on one thread")
     p.add_argument("--densities", type=int, nargs="+", default=[20, 40, 60, 80],
                    help="highway: traffic counts (default %(default)s)")
     p.add_argument("--episodes", type=int, default=100,
                    help="highway/multilane: episodes per density (default %(default)s; the first 20 are "
-                        "also reported alone, as seed 002 does)")
+                        "also reported alone, as seed 002 does); pixels/rays: episodes per policy")
     _policy_paths(p)
 
 
@@ -182,7 +203,27 @@ def _run_highway_eval(args) -> int:
     return 0
 
 
+def _run_sensor_eval(args) -> int:
+    from agents.sensor_eval import EVAL_SEED, SensorPolicy, SensorRow, pixel_latency, run_policy, table
+
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
+    seed = EVAL_SEED + args.seed
+    trained = SensorPolicy.load(args.task, args.checkpoint)
+    # The baseline acts in the same task config, so both meet the same episodes.
+    random = SensorPolicy(args.task, None, trained.config, "uniform random")
+    rows = [SensorRow.of(args.task, p.label, run_policy(p, args.episodes, seed)) for p in (trained, random)]
+    print(table(args.task, rows))
+    if args.latency and args.task == "pixels":
+        latency = pixel_latency(trained)
+        print(f"latency      {latency.total_ms:.2f} ms per frame on one thread (render {latency.render_ms:.2f} ms, "
+              f"network {latency.network_ms:.2f} ms; median of {latency.frames} frames; seed 003's budget 50 ms)")
+    return 0
+
+
 def _run_eval(args) -> int:
+    if args.task in ("pixels", "rays"):
+        return _run_sensor_eval(args)
     if args.task != "town":
         return _run_highway_eval(args)
     from agents.evaluate import evaluate_policy, summarise

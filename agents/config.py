@@ -1,4 +1,5 @@
-"""Training configs: one per task, with seed 000's Table II values as defaults.
+"""Training configs: one per task, with its seed paper's values as defaults (seed 000's
+Table II for braking and driving; seeds 002, 004, 003 and 001 for theirs).
 
 Seed 000, Table II (both models): learning rate 0.0001, 100 episodes, batch
 size 32, discount 0.99, epsilon 0.7, replay memory 500000. The paper gives
@@ -11,10 +12,18 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from agents.networks import NETWORKS
 from agents.safety import SafetyLayerConfig
 from mjdrive.checks import check_range
 from mjdrive.configs import override
-from mjdrive.tasks import BrakingConfig, DrivingConfig, HighwayTaskConfig, MultilaneConfig
+from mjdrive.tasks import (
+    BrakingConfig,
+    DrivingConfig,
+    HighwayTaskConfig,
+    MultilaneConfig,
+    PixelConfig,
+    RayConfig,
+)
 
 ALGORITHMS = ("dqn", "ddqn")
 
@@ -39,7 +48,10 @@ class DQNConfig:
     eps_decay_frames: int = 20_000         # frames of linear decay from eps_init to eps_end
     eps_decay_rate: float = 0.0            # if > 0: epsilon is multiplied by this each frame instead (seed 004)
     buffer_size: int = 500_000             # Table II
-    hidden: tuple[int, ...] = (64, 64)     # MLP widths
+    hidden: tuple[int, ...] = (64, 64)     # widths of the fully connected layers
+    network: str = "mlp"                   # "mlp", or for images "cnn" / "cnn_seed003" (agents.networks)
+    exploration: str = "egreedy"           # or "softmax": seed 001's softmax(temperature * Q) sampling
+    softmax_temperature: float = 100.0     # seed 001's Kivy agent: softmax(Q * 100)
     target_update_interval: int = 500      # gradient steps between hard target updates
     max_grad_norm: float = 10.0
     loss: str = "smooth_l1"                # "l2" or "smooth_l1" (Huber): rewards reach -400
@@ -56,6 +68,11 @@ class DQNConfig:
         check_range("dqn.buffer_size", self.buffer_size, 1, 10**8, integer=True)
         check_range("dqn.reward_scale", self.reward_scale, 1e-6, 1e3)
         check_range("dqn.target_update_interval", self.target_update_interval, 1, 10**7, integer=True)
+        if self.network not in NETWORKS:
+            raise ValueError(f"dqn.network must be one of {NETWORKS}, got {self.network!r}")
+        if self.exploration not in ("egreedy", "softmax"):
+            raise ValueError(f"dqn.exploration must be 'egreedy' or 'softmax', got {self.exploration!r}")
+        check_range("dqn.softmax_temperature", self.softmax_temperature, 1e-3, 1e6)
         if self.loss not in ("l2", "smooth_l1"):
             raise ValueError(f"dqn.loss must be 'l2' or 'smooth_l1', got {self.loss!r}")
         if not self.hidden or any(not (1 <= h <= 4096) for h in self.hidden):
@@ -174,8 +191,59 @@ class MultilaneTrainConfig(_ValidatesParts):
     safety: SafetyLayerConfig = field(default_factory=lambda: SafetyLayerConfig(enabled=True))
 
 
+@dataclass(frozen=True)
+class PixelTrainConfig(_ValidatesParts):
+    """Training seed 003's camera steering policy, with its values: Huber loss, Adam at 1e-3,
+    replay of 10000 transitions (stored as uint8 images), batch 32, target network every
+    1000 gradient steps, gamma 0.9, epsilon from 1.0 to 0.05 over 10000 steps, 150
+    episodes (IV, IV.B-C, VI.C), fully connected 256 -> 32 -> 13 (VIII).
+
+    Where it is silent: one gradient step per 4 frames (the Atari DQN's rhythm) after
+    1000 random frames, rewards x 0.1 for the learner (a step earns at most 0.15 and a
+    penalty costs 10, whose large errors the Huber loss takes linearly), and the lighter ``cnn`` network (see
+    :mod:`agents.networks`; ``dqn.network=cnn_seed003`` is the paper's as described).
+    """
+
+    task: PixelConfig = field(default_factory=PixelConfig)
+    dqn: DQNConfig = field(default_factory=lambda: DQNConfig(
+        lr=1e-3, batch_size=32, gamma=0.9, eps_init=1.0, eps_end=0.05, eps_decay_frames=10_000,
+        buffer_size=10_000, hidden=(256, 32), network="cnn", target_update_interval=1_000,
+        loss="smooth_l1", reward_scale=0.1))
+    run: RunConfig = field(default_factory=lambda: RunConfig(
+        episodes=150, num_worlds=4, frames_per_batch=8, updates_per_batch=2, init_random_frames=1_000,
+        eval_interval=10_000, eval_episodes=4, checkpoint_interval=10_000))
+
+
+@dataclass(frozen=True)
+class RayTrainConfig(_ValidatesParts):
+    """Training seed 001's destination seeker with its agent's values: a 30-unit hidden
+    layer, Adam at 1e-3, gamma 0.9, replay of 100000, batches of 100, learning from the
+    100th transition with one update per step, the action drawn from softmax(100 Q), and
+    no separate target network (a hard update every gradient step). The paper trains
+    until it is stopped; here 60000 decisions. Training episodes start anywhere on the
+    streets (the destination stays at the far corner), so that the car meets every street
+    and junction, as seed 001's car does driving to and from its destination; evaluation
+    starts at the corner.
+    """
+
+    task: RayConfig = field(default_factory=lambda: RayConfig(start="anywhere"))
+    dqn: DQNConfig = field(default_factory=lambda: DQNConfig(
+        lr=1e-3, batch_size=100, gamma=0.9, buffer_size=100_000, hidden=(30,), target_update_interval=1,
+        exploration="softmax", softmax_temperature=100.0, loss="smooth_l1", reward_scale=1.0))
+    run: RunConfig = field(default_factory=lambda: RunConfig(
+        frames=60_000, num_worlds=4, frames_per_batch=4, updates_per_batch=4, init_random_frames=100,
+        eval_interval=5_000, eval_episodes=8, checkpoint_interval=10_000))
+
+
 TRAIN_CONFIGS = {"braking": BrakingTrainConfig, "driving": DrivingTrainConfig,
-                 "highway": HighwayTrainConfig, "multilane": MultilaneTrainConfig}
+                 "highway": HighwayTrainConfig, "multilane": MultilaneTrainConfig,
+                 "pixels": PixelTrainConfig, "rays": RayTrainConfig}
+
+
+def evaluation_task_config(task: str, config):
+    """The task config greedy evaluations run in: the training one, except that the ray task
+    starts from its corner (training starts anywhere)."""
+    return dataclasses.replace(config, start="corner") if task == "rays" else config
 
 
 def train_config(task: str, overrides: dict[str, str] | None = None):

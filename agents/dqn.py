@@ -1,7 +1,7 @@
 """DQN and Double DQN from torchrl's parts, one builder each.
 
 The builders keep torchrl's names: ``QValueActor`` over a Q-network,
-``EGreedyModule`` for exploration, ``DQNLoss`` (delayed target; Double DQN
+``EGreedyModule`` for exploration (or seed 001's softmax sampling), ``DQNLoss`` (delayed target; Double DQN
 picks the next action with the online network) with its value estimator's
 gamma set explicitly, a ``HardUpdate`` of the target network, and a uniform
 ``TensorDictReplayBuffer`` over ``LazyTensorStorage``.
@@ -10,21 +10,25 @@ gamma set explicitly, a ``HardUpdate`` of the target network, and a uniform
 from __future__ import annotations
 
 import torch
-from tensordict.nn import TensorDictSequential
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torchrl.data import Categorical, LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate
 
 from agents.config import ALGORITHMS, DQNConfig
-from agents.networks import q_network
+from agents.networks import build_q_network
 
 
-def make_actor(spec, observation_key: str, action_spec, hidden: tuple[int, ...], prefix: str = "") -> QValueActor:
-    """Greedy ``QValueActor`` reading ``observation_key``; its outputs are ``{prefix}action``,
-    ``{prefix}action_value`` and ``{prefix}chosen_action_value``."""
-    network = q_network(spec.low, spec.high, int(action_spec.n), hidden)
+def make_actor(specs: list, keys: tuple[str, ...], action_spec, config: DQNConfig,
+               prefix: str = "") -> QValueActor:
+    """Greedy ``QValueActor`` of network ``config.network`` reading ``keys`` (whose task specs
+    are ``specs``); its outputs are ``{prefix}action``, ``{prefix}action_value`` and
+    ``{prefix}chosen_action_value``."""
+    network = build_q_network(config.network, specs, int(action_spec.n), config.hidden)
     per_sample = Categorical(int(action_spec.n))  # the actor's spec excludes the batch shape
-    return QValueActor(network, in_keys=[observation_key], spec=per_sample,
+    return QValueActor(network, in_keys=list(keys), spec=per_sample,
                        action_key=f"{prefix}action", action_value_key=f"{prefix}action_value",
                        chosen_action_value_key=f"{prefix}chosen_action_value")
 
@@ -41,16 +45,47 @@ class ExponentialEGreedy(EGreedyModule):
         self.eps.data.copy_(torch.maximum(self.eps_end, self.eps * self.rate ** frames))
 
 
-def make_exploration(action_spec, config: DQNConfig) -> EGreedyModule:
+class SoftmaxSampling(TensorDictModuleBase):
+    """Seed 001's exploration: the action drawn with probabilities softmax(temperature * Q).
+
+    Its Kivy agent draws from ``softmax(Q * 100)``: the higher the temperature, the
+    greedier. Under deterministic exploration (evaluation) the greedy action stays.
+    It has no epsilon (``eps`` is NaN, for the logs).
+    """
+
+    def __init__(self, temperature: float, action_key: str = "action", action_value_key: str = "action_value"):
+        super().__init__()
+        self.in_keys, self.out_keys = [action_value_key], [action_key]
+        self.action_key, self.action_value_key = action_key, action_value_key
+        self.temperature = temperature
+        self.register_buffer("eps", torch.tensor(float("nan")))
+
+    def step(self, frames: int = 1) -> None:
+        """Nothing decays."""
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if exploration_type() not in (ExplorationType.RANDOM, None):
+            return tensordict
+        values = tensordict.get(self.action_value_key)
+        probabilities = torch.softmax(self.temperature * values, dim=-1)
+        action = torch.multinomial(probabilities.reshape(-1, values.shape[-1]), 1).reshape(values.shape[:-1])
+        tensordict.set(self.action_key, action.to(tensordict.get(self.action_key).dtype))
+        return tensordict
+
+
+def make_exploration(action_spec, config: DQNConfig) -> EGreedyModule | SoftmaxSampling:
     """Epsilon-greedy from ``eps_init`` to ``eps_end``: linear over ``eps_decay_frames``, or
-    exponential at ``eps_decay_rate`` per frame when that is set."""
+    exponential at ``eps_decay_rate`` per frame when that is set; or, with
+    ``exploration='softmax'``, :class:`SoftmaxSampling` at ``softmax_temperature``."""
+    if config.exploration == "softmax":
+        return SoftmaxSampling(config.softmax_temperature)
     if config.eps_decay_rate > 0:
         return ExponentialEGreedy(action_spec, config.eps_init, config.eps_end, config.eps_decay_rate)
     return EGreedyModule(action_spec, eps_init=config.eps_init, eps_end=config.eps_end,
                          annealing_num_steps=config.eps_decay_frames)
 
 
-def make_policy(actor: QValueActor, exploration: EGreedyModule) -> TensorDictSequential:
+def make_policy(actor: QValueActor, exploration: EGreedyModule | SoftmaxSampling) -> TensorDictSequential:
     return TensorDictSequential(actor, exploration)
 
 

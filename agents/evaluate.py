@@ -20,7 +20,8 @@ from mjdrive.tasks.base import COLLISION, COMPLETED, REASONS, STOPPED, TIME_LIMI
 
 # The reason an episode ends in when it succeeded: stood near the car (braking), drove the
 # route (driving), drove the whole time without a crash (highway, multilane).
-SUCCESS = {"braking": STOPPED, "driving": COMPLETED, "highway": TIME_LIMIT, "multilane": TIME_LIMIT}
+SUCCESS = {"braking": STOPPED, "driving": COMPLETED, "highway": TIME_LIMIT, "multilane": TIME_LIMIT,
+           "pixels": COMPLETED, "rays": COMPLETED}
 
 
 @dataclass

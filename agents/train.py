@@ -1,4 +1,4 @@
-"""Training a task's policy (braking, driving, highway, multilane) with DQN or Double DQN.
+"""Training a task's policy (braking, driving, highway, multilane, pixels, rays) with DQN or Double DQN.
 
 The loop reads in the order things happen (as CleanRL's ``dqn.py``): collect
 a batch with the epsilon-greedy policy, store it, decay epsilon, take some
@@ -32,7 +32,7 @@ from torchrl.envs import (
 )
 
 from agents.checkpoints import PolicyFile, load_state, save_state
-from agents.config import ALGORITHMS, train_config
+from agents.config import ALGORITHMS, evaluation_task_config, train_config
 from agents.dqn import (
     make_actor,
     make_buffer,
@@ -47,7 +47,7 @@ from agents.safety import SafetyLayer
 from mjdrive.configs import flatten
 from mjdrive.envs import make_env
 from mjdrive.files import write_text_atomically
-from mjdrive.tasks.base import COLLISION
+from mjdrive.tasks.base import COLLISION, policy_keys
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes never share seeds with training ones
 
@@ -129,10 +129,14 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
     # RewardSum before the scaling: the logged episode return is in the task's own units.
     env = TransformedEnv(make_env(task, config.task, run.num_worlds, seed + frames_done),
                          Compose(RewardSum(), RewardScaling(loc=0.0, scale=dqn.reward_scale)))
-    eval_env = make_env(task, config.task, min(run.eval_episodes, run.num_worlds), seed + EVAL_SEED_OFFSET)
-    observation_key = env.base_env.tasks[0].observation_key
-    spec = env.base_env.tasks[0].observation_specs[observation_key]
-    actor = make_actor(spec, observation_key, env.action_spec, dqn.hidden)
+    eval_env = make_env(task, evaluation_task_config(task, config.task), min(run.eval_episodes, run.num_worlds),
+                        seed + EVAL_SEED_OFFSET)
+    first_task = env.base_env.tasks[0]
+    keys = policy_keys(first_task)
+    specs = [first_task.observation_specs[k] for k in keys]
+    vector = specs[-1]  # the vector input: the whole observation, or the pixel task's speed
+    actor = make_actor(specs, keys, env.action_spec, dqn)
+    actor.eval()  # acting uses batch normalisation's running statistics; only updates train
     exploration = make_exploration(env.action_spec, dqn)
     policy = make_policy(actor, exploration)
     safety = getattr(config, "safety", None)
@@ -155,12 +159,13 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
         train_log.rows, eval_log.rows = state["train_rows"], state["eval_rows"]
 
     def policy_file() -> PolicyFile:
-        return PolicyFile(task=task, algo=algo, observation_key=observation_key,
-                          observation_names=list(spec.names), low=list(spec.low), high=list(spec.high),
+        return PolicyFile(task=task, algo=algo, observation_key=keys[0],
+                          observation_names=list(vector.names), low=list(vector.low), high=list(vector.high),
                           num_actions=int(env.action_spec.n), hidden=list(dqn.hidden),
                           state_dict={k: v.clone() for k, v in actor.module[0].module.state_dict().items()},
                           config=flatten(config), command=command, seed=seed,
-                          frames=counters["frames"], episodes=counters["episodes"])
+                          frames=counters["frames"], episodes=counters["episodes"], network=dqn.network,
+                          input_keys=list(keys), image_shape=list(specs[0].shape) if len(specs) > 1 else [])
 
     def save() -> None:
         policy_file().save(out / "policy.pt")
@@ -216,6 +221,7 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
         # learn
         losses = []
         if counters["frames"] >= run.init_random_frames and len(buffer) >= dqn.batch_size:
+            actor.train()
             for _ in range(run.updates_per_batch):
                 loss_value = loss(buffer.sample())["loss"]
                 optimizer.zero_grad()
@@ -225,6 +231,7 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
                 target.step()
                 counters["updates"] += 1
                 losses.append(float(loss_value.detach()))
+            actor.eval()
         # log, evaluate, save
         counters["seconds"] = time.perf_counter() - started
         if finished:

@@ -1,4 +1,4 @@
-"""A depth + semantic segmentation camera that renders both in one offscreen pass.
+"""Sensor cameras: depth + semantic segmentation in one offscreen pass, and grayscale.
 
 MuJoCo's segmentation pass (``mjRND_SEGMENT`` + ``mjRND_IDCOLOR``) paints
 every geom in a colour that encodes its index in the visual scene; the depth
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import mujoco
 import numpy as np
 
@@ -141,3 +142,21 @@ class DepthSegmentationCamera(OffscreenCamera):
         """
         near, far = self.near, self.far
         return (near * far / (far - buffer.astype(np.float64) * (far - near))).astype(np.float32)
+
+
+class GrayscaleCamera(OffscreenCamera):
+    """Renders a named model camera as a grayscale image (seed 003's input).
+
+    Shadows, reflections and multisampling are off, as for every sensor camera.
+    Grey is ITU-R BT.601 luma (OpenCV's RGB-to-gray weights).
+    """
+
+    def __init__(self, model: mujoco.MjModel, camera: str, width: int = 128, height: int = 128):
+        super().__init__(model, camera, width, height, samples=0,
+                         tessellation=(SLICES, STACKS), groups=SENSOR_GROUPS)
+        self.set_flags(SHADOW=False, REFLECTION=False)
+
+    def render(self, data: mujoco.MjData) -> np.ndarray:
+        """The current frame, shape (height, width), dtype uint8, top row first."""
+        self.draw(data)
+        return cv2.cvtColor(self.rgb[::-1], cv2.COLOR_RGB2GRAY)

@@ -6,7 +6,8 @@ process with several worlds beats several processes; on bigger machines
 ``ParallelEnv`` serves copies built by the picklable :class:`TaskFactory`.
 
 Keys: one observation per task key (``braking_observation``,
-``driving_observation``, ``highway_observation`` and ``leader``, ...), ``action`` (an index into the task's actions),
+``driving_observation``, ``highway_observation`` and ``leader``, ``pixels`` (uint8
+images) ...), ``action`` (an index into the task's actions),
 ``reward``, ``done``/``terminated``/``truncated``, and ``info`` (what each
 step did: ``reason``, speed, d, ... as floats) for evaluation.
 """
@@ -23,6 +24,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from mjdrive.tasks import make_task
+from mjdrive.tasks.base import ImageSpec
 
 
 @dataclass(frozen=True)
@@ -53,18 +55,13 @@ class TaskEnv(EnvBase):
         self.info_keys = tuple(first.info_keys)
         self._make_specs(first)
         self._rng = np.random.default_rng(seed)
-        self._last = {key: np.zeros((num_worlds, spec.size), np.float32)
+        self._last = {key: np.zeros((num_worlds, *spec.shape), _dtype_of(spec))
                       for key, spec in first.observation_specs.items()}
         self._routes: list[int | None] = [None] * num_worlds
 
     def _make_specs(self, task) -> None:
         b = self.batch_size
-        observations = {
-            key: Bounded(low=torch.tensor(spec.low, dtype=torch.float32).expand(*b, spec.size),
-                         high=torch.tensor(spec.high, dtype=torch.float32).expand(*b, spec.size),
-                         shape=(*b, spec.size), dtype=torch.float32)
-            for key, spec in task.observation_specs.items()
-        }
+        observations = {key: _torch_spec(spec, b) for key, spec in task.observation_specs.items()}
         info = Composite({k: Unbounded(shape=b, dtype=torch.float32) for k in self.info_keys}, shape=b)
         self.observation_spec = Composite(**observations, info=info, shape=b)
         self.action_spec = Categorical(task.num_actions, shape=b, dtype=torch.int64)
@@ -136,6 +133,20 @@ class TaskEnv(EnvBase):
             task.close()
         self.tasks = []
         super().close(raise_if_closed=raise_if_closed)
+
+
+def _dtype_of(spec) -> type:
+    return np.uint8 if isinstance(spec, ImageSpec) else np.float32
+
+
+def _torch_spec(spec, batch: torch.Size) -> Bounded:
+    """The batched torchrl spec of one task observation: uint8 pixels in [0, 255], or a
+    float32 vector within its bounds."""
+    if isinstance(spec, ImageSpec):
+        return Bounded(low=0, high=255, shape=(*batch, *spec.shape), dtype=torch.uint8)
+    return Bounded(low=torch.tensor(spec.low, dtype=torch.float32).expand(*batch, spec.size),
+                   high=torch.tensor(spec.high, dtype=torch.float32).expand(*batch, spec.size),
+                   shape=(*batch, spec.size), dtype=torch.float32)
 
 
 def make_env(task: str, config=None, num_worlds: int = 1, seed: int = 0) -> TaskEnv:

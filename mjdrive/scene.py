@@ -19,7 +19,7 @@ import numpy as np
 
 from mjdrive.kinematic_car import add_kinematic_car
 from mjdrive.meshes import MeshBuilder
-from mjdrive.paths import CAR_XML
+from mjdrive.paths import CAR_XML, CONE_XML
 from mjdrive.roads import Disc, Layout, Rect, RoadNetwork, Strip
 from mjdrive.semantics import SemanticClass as C
 from mjdrive.vehicle import set_physics_options
@@ -421,6 +421,16 @@ def add_pedestrian(spec: mujoco.MjSpec, name: str) -> None:
                   pos=[0, 0, 0.85], rgba=[0.25, 0.3, 0.55, 1], userdata=label, **KINEMATIC)
     body.add_geom(name=f"{name}/head", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.12, 0, 0],
                   pos=[0, 0, 1.63], rgba=[0.85, 0.68, 0.55, 1], userdata=label, **VISUAL)
+
+
+def add_cone(spec: mujoco.MjSpec, name: str) -> None:
+    """A traffic cone (``assets/props/cone.xml``) on a mocap body ``{name}/body``.
+
+    Like kinematic cars it waits at ``PARKED`` until placed and collides with the ego only.
+    """
+    cone = mujoco.MjSpec.from_file(str(CONE_XML))
+    body = spec.worldbody.add_body(name=f"{name}/body", mocap=True, pos=list(PARKED))
+    spec.attach(cone, frame=body.add_frame(), prefix=f"{name}/")
 
 
 def scene_xml(name: str, config: SceneConfig | None = None) -> str:

@@ -1,5 +1,5 @@
-"""The ego's sensor rig: depth + segmentation camera, collision, lane invasion,
-three rangefinder beams, and the car's own motion.
+"""The ego's sensor rig: depth + segmentation camera, grayscale camera, collision,
+lane invasion, three rangefinder beams, and the car's own motion.
 
 Cameras render only when a reading asks for them (``read(camera=True)``),
 never on physics substeps. Everything else is cheap and read every time.
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjdrive.camera import CameraFrame, DepthSegmentationCamera
+from mjdrive.camera import CameraFrame, DepthSegmentationCamera, GrayscaleCamera
 from mjdrive.checks import check_range
 from mjdrive.scene import COLLISION_GROUP, FRONT_CAMERA
 from mjdrive.world import World
@@ -33,12 +33,21 @@ class SensorConfig:
     ray_angles: tuple[float, float, float] = (0.0, np.pi / 6, -np.pi / 6)  # rad, + = left
     ray_height: float = 0.5          # m above the ground at the front bumper
     ray_range: float = 50.0          # m; a beam that hits nothing reads this
+    # Optional second ray per beam at this height (m; 0 = none), the beam reading the nearer
+    # hit: a low ray sees curbs (0.15 m), which a ray at car-body height passes over.
+    ray_low_height: float = 0.0
+    # Level beams: horizontal in the car's heading whatever its pitch and roll, from the
+    # heights above the ground, so that a low beam never dips into the road.
+    ray_level: bool = False
 
     def validate(self) -> None:
         for name in ("camera_width", "camera_height"):
             check_range(f"SensorConfig.{name}", getattr(self, name), 8, 2048, "pixels")
         check_range("SensorConfig.camera_fovy", self.camera_fovy, 0.1, 3.0, "rad")
         check_range("SensorConfig.ray_range", self.ray_range, 0.5, 500.0, "m")
+        check_range("SensorConfig.ray_height", self.ray_height, 0.02, 3.0, "m")
+        if self.ray_low_height:
+            check_range("SensorConfig.ray_low_height", self.ray_low_height, 0.02, self.ray_height, "m")
 
 
 @dataclass(frozen=True)
@@ -90,8 +99,11 @@ class SensorRig:
         self._camera_id = model.camera(FRONT_CAMERA).id
         model.cam_fovy[self._camera_id] = np.degrees(self.config.camera_fovy)
         self._camera: DepthSegmentationCamera | None = None  # made on first use
+        self._gray: GrayscaleCamera | None = None
         self.renders = 0
-        self._ray_origin = np.array([world.ego_front, 0.0, self.config.ray_height])  # chassis frame
+        heights = [self.config.ray_height] + ([self.config.ray_low_height] if self.config.ray_low_height else [])
+        self._ray_origins = [np.array([world.ego_front, 0.0, h]) for h in heights]  # chassis frame
+        self._own_geoms = model.body_rootid[model.geom_bodyid] == model.body_rootid[world.car.chassis_id]
         self._ray_groups = np.zeros(6, dtype=np.uint8)
         self._ray_groups[[0, COLLISION_GROUP]] = 1  # what a beam can hit: solid things
         self._was_outside = False
@@ -135,20 +147,48 @@ class SensorRig:
         self.renders += 1
         return self._camera.render(self.world.data)
 
+    def render_gray(self) -> np.ndarray:
+        """Render the front camera as grayscale now: (height, width) uint8."""
+        if self._gray is None:
+            cfg = self.config
+            self._gray = GrayscaleCamera(self.world.model, FRONT_CAMERA, cfg.camera_width, cfg.camera_height)
+        self.renders += 1
+        return self._gray.render(self.world.data)
+
     def rays(self) -> np.ndarray:
-        """Ranges (m) of the three beams from the front bumper, shape (3,)."""
-        data = self.world.data
+        """Ranges (m) of the beams from the front bumper, shape (len(ray_angles),): the nearest
+        solid thing along each (up to ``ray_range``), over its one or two heights."""
+        data, cfg = self.world.data, self.config
         chassis = self.world.car.chassis_id
         rotation = data.xmat[chassis].reshape(3, 3)
-        origin = data.xpos[chassis] + rotation @ self._ray_origin
-        hit = np.zeros(1, dtype=np.int32)
-        ranges = np.empty(len(self.config.ray_angles))
-        for i, angle in enumerate(self.config.ray_angles):
-            direction = rotation @ np.array([np.cos(angle), np.sin(angle), 0.0])
-            distance = mujoco.mj_ray(self.world.model, data, origin, direction, self._ray_groups,
-                                     1, chassis, hit)
-            ranges[i] = distance if 0 <= distance <= self.config.ray_range else self.config.ray_range
+        base = data.xpos[chassis]
+        if cfg.ray_level:  # yaw only, heights above the ground
+            yaw = np.arctan2(rotation[1, 0], rotation[0, 0])
+            c, s = np.cos(yaw), np.sin(yaw)
+            rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            base = np.array([base[0], base[1], 0.0])
+        ranges = np.full(len(cfg.ray_angles), cfg.ray_range)
+        for offset in self._ray_origins:
+            origin = base + rotation @ offset
+            for i, angle in enumerate(cfg.ray_angles):
+                direction = rotation @ np.array([np.cos(angle), np.sin(angle), 0.0])
+                ranges[i] = min(ranges[i], self._cast(origin, direction, chassis))
         return ranges
+
+    def _cast(self, origin: np.ndarray, direction: np.ndarray, chassis: int) -> float:
+        """Distance (m) along a unit ``direction`` to the first solid thing that is not the ego
+        (its wheels are bodies of their own, which ``mj_ray`` cannot exclude at once)."""
+        hit = np.zeros(1, dtype=np.int32)
+        travelled = 0.0
+        for _ in range(4):
+            distance = mujoco.mj_ray(self.world.model, self.world.data, origin + travelled * direction, direction,
+                                     self._ray_groups, 1, chassis, hit)
+            if distance < 0 or travelled + distance > self.config.ray_range:
+                return self.config.ray_range
+            if not self._own_geoms[hit[0]]:
+                return travelled + distance
+            travelled += distance + 1e-3
+        return self.config.ray_range  # only the ego's own parts in the way: nothing seen
 
     def _lane_invasion(self) -> LaneInvasion:
         world = self.world
@@ -167,6 +207,7 @@ class SensorRig:
         return reading
 
     def close(self) -> None:
-        if self._camera is not None:
-            self._camera.close()
-            self._camera = None
+        for camera in (self._camera, self._gray):
+            if camera is not None:
+                camera.close()
+        self._camera = self._gray = None

@@ -14,7 +14,7 @@ import numpy as np
 
 from mjdrive.road_users import RoadUsers
 from mjdrive.roads import Frenet, RoadNetwork, Route, make_network
-from mjdrive.scene import EGO_PREFIX, SceneConfig, add_mocap_car, add_pedestrian, build_scene
+from mjdrive.scene import EGO_PREFIX, PARKED, SceneConfig, add_cone, add_mocap_car, add_pedestrian, build_scene
 from mjdrive.semantics import SemanticClass, geom_classes
 from mjdrive.traffic import make_traffic, traffic_capacity
 from mjdrive.vehicle import Car, Controls
@@ -37,13 +37,15 @@ class World:
             number of physics steps).
         mocap_cars: number of kinematic cars to add (moved by writing
             ``data.mocap_pos``/``mocap_quat``, see :meth:`set_mocap_poses`).
+        cones: number of traffic cones to add (``assets/props/cone.xml``, placed
+            by :meth:`set_cone_positions`).
         scene_config: scenery choices (seeded buildings and trees).
         traffic: a traffic configuration (``mjdrive.traffic``); the world then
             adds as many kinematic cars as it needs and moves them every step.
     """
 
     def __init__(self, scene: str | RoadNetwork = "town", *,
-                 control_period: float = DEFAULT_CONTROL_PERIOD, mocap_cars: int = 0,
+                 control_period: float = DEFAULT_CONTROL_PERIOD, mocap_cars: int = 0, cones: int = 0,
                  scene_config: SceneConfig | None = None, traffic=None):
         self.network = make_network(scene) if isinstance(scene, str) else scene
         walkers = 0
@@ -55,6 +57,8 @@ class World:
             add_mocap_car(spec, f"traffic/{i}", paint=i)
         for i in range(walkers):
             add_pedestrian(spec, f"pedestrian/{i}")
+        for i in range(cones):
+            add_cone(spec, f"cone/{i}")
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.car = Car(self.model, EGO_PREFIX)
@@ -79,6 +83,7 @@ class World:
         self.traffic = None if traffic is None else make_traffic(
             self.network, traffic, mocap_cars, self.footprint)
         signals = getattr(self.traffic, "signals", None)
+        self._cone_rows = np.array([self.model.body(f"cone/{i}/body").mocapid[0] for i in range(cones)], dtype=int)
         self.road_users = RoadUsers(self.model, self.data, mocap_cars, walkers,
                                     0 if signals is None else len(signals.approach_junction))
 
@@ -215,6 +220,22 @@ class World:
         """Move the kinematic cars to poses [x, y, yaw] (shape (mocap_cars, 3)); cars
         not ``active`` ((mocap_cars,) bool) wait under the ground."""
         self.road_users.place_cars(poses, active)
+
+    def set_cone_positions(self, xy: np.ndarray, active: np.ndarray | None = None) -> None:
+        """Stand the cones at ground points ``xy`` (shape (cones, 2), m); cones not
+        ``active`` ((cones,) bool) wait under the ground."""
+        xy = np.asarray(xy, dtype=float)
+        if xy.shape != (len(self._cone_rows), 2):
+            raise ValueError(f"cone positions must have shape ({len(self._cone_rows)}, 2), got {xy.shape}")
+        active = np.ones(len(xy), dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        positions = np.column_stack([xy, np.zeros(len(xy))])
+        positions[~active] = PARKED
+        self.data.mocap_pos[self._cone_rows] = positions
+
+    def cone_positions(self) -> np.ndarray:
+        """Ground points (m) of the cones standing in the scene, shape (K, 2)."""
+        positions = self.data.mocap_pos[self._cone_rows]
+        return positions[positions[:, 2] > -1.0, :2].copy()
 
 
 def footprint(model: mujoco.MjModel, body: int) -> np.ndarray:

@@ -18,10 +18,10 @@ from __future__ import annotations
 import argparse
 import time
 
-import mjdrive  # noqa: F401  (EGL before MuJoCo)
 import mujoco
 import numpy as np
 
+import mjdrive  # noqa: F401  (EGL before MuJoCo)
 from mjdrive.camera import DepthSegmentationCamera
 from mjdrive.perception import EgoState, perceive
 from mjdrive.scene import FRONT_CAMERA

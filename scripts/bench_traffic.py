@@ -124,9 +124,10 @@ class MjdriveRun:
 def import_highway_env():
     """(gymnasium, highway-env version) or (None, reason)."""
     try:
+        from importlib.metadata import version
+
         import gymnasium
         import highway_env  # noqa: F401  (registers the environments)
-        from importlib.metadata import version
         return gymnasium, version("highway-env")
     except Exception as error:  # noqa: BLE001  (report whatever stops it)
         return None, f"{type(error).__name__}: {error}"

@@ -18,17 +18,15 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing
-import subprocess
-import sys
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.checkpoints import load_policy_file, load_state
-from agents.config import train_config
+from agents.checkpoints import load_state
 from agents.evaluate import summarise
+from agents.experiments import train_run
 from agents.highway_eval import PAPER, HighwayPolicy, density_sweep
 from agents.report import plot_collision_rate, plot_density
 from mjdrive.files import write_text_atomically
@@ -42,16 +40,7 @@ def run_dir(algo: str, seed: int) -> Path:
 
 
 def train(algo: str, seed: int) -> None:
-    out = run_dir(algo, seed)
-    budget = train_config("highway").run.frames
-    if (out / "policy.pt").exists() and load_policy_file(out / "policy.pt").frames >= budget:
-        return
-    command = [sys.executable, "-m", "agents.cli", "train", "highway", "--algo", algo, "--seed", str(seed),
-               "--out", str(out)]
-    if (out / "state.pt").exists():
-        command.append("--resume")
-    with open(RUNS / f"{out.name}.log", "w") as log:
-        subprocess.run(command, check=True, stdout=log, stderr=subprocess.STDOUT)
+    train_run("highway", algo, seed, run_dir(algo, seed))
 
 
 def evaluate(algo: str, seed: int, episodes: int) -> dict:

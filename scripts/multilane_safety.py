@@ -13,14 +13,11 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
-import subprocess
-import sys
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.checkpoints import load_policy_file
-from agents.config import train_config
+from agents.experiments import train_run
 from agents.highway_eval import HighwayPolicy, safety_rows, safety_table
 from agents.report import plot_collision_rate
 
@@ -32,16 +29,7 @@ def run_dir(layer: bool, seed: int) -> Path:
 
 
 def train(layer: bool, seed: int) -> None:
-    out = run_dir(layer, seed)
-    budget = train_config("multilane").run.frames
-    if (out / "policy.pt").exists() and load_policy_file(out / "policy.pt").frames >= budget:
-        return
-    command = [sys.executable, "-m", "agents.cli", "train", "multilane", "--algo", "ddqn", "--seed", str(seed),
-               "--out", str(out)] + ([] if layer else ["safety.enabled=false"])
-    if (out / "state.pt").exists():
-        command.append("--resume")
-    with open(RUNS / f"{out.name}.log", "w") as log:
-        subprocess.run(command, check=True, stdout=log, stderr=subprocess.STDOUT)
+    train_run("multilane", "ddqn", seed, run_dir(layer, seed), [] if layer else ["safety.enabled=false"])
 
 
 def evaluate(path: Path | None, episodes: int) -> list[tuple[str, dict]]:

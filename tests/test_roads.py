@@ -6,6 +6,7 @@ import pytest
 from mjdrive.roads import (HighwayConfig, Path, Segment, TownConfig, make_highway, make_network,
                            make_town, wrap_angle)
 from mjdrive.roads.highway import lane_offset
+from mjdrive.roads.town import STRAIGHT_ROUTES
 
 
 def s_curve() -> Path:
@@ -61,14 +62,17 @@ def test_window_disambiguates_a_path_that_comes_back():
 
 def test_town_routes_are_continuous_and_turn():
     town = make_town()
-    assert len(town.routes) >= 3
+    assert len(town.routes) == 7
     turn_signs = set()
-    for route in town.routes:
+    for index, route in enumerate(town.routes):
         for a, b in zip(route.lanes[:-1], route.lanes[1:]):
             assert b.id in town.successors[a.id]
             np.testing.assert_allclose(a.path.end, b.path.start, atol=1e-9)
             assert wrap_angle(a.path.heading([a.length])[0] - b.path.heading([0.0])[0]) == pytest.approx(0.0, abs=1e-9)
         curvatures = np.concatenate([lane.path.k for lane in route.lanes])
+        if index in STRAIGHT_ROUTES:  # seed 003's lane following: straight through two junctions
+            assert np.all(curvatures == 0) and len(route.lanes) == 5, route.name
+            continue
         assert np.any(curvatures != 0), f"{route.name} has no turn"
         turn_signs |= set(np.sign(curvatures[curvatures != 0]))
     assert turn_signs == {-1.0, 1.0}, "the routes should include left and right turns"
@@ -135,5 +139,5 @@ def test_bad_configs_name_the_field_and_range():
         make_highway(HighwayConfig(num_lanes=0))
     with pytest.raises(ValueError, match=r"scene must be one of \['highway', 'town'\]"):
         make_network("moon")
-    with pytest.raises(IndexError, match=r"route must be an integer in \[0, 2\]"):
-        make_town().route(3)
+    with pytest.raises(IndexError, match=r"route must be an integer in \[0, 6\]"):
+        make_town().route(7)

@@ -27,7 +27,7 @@ def test_rollout_writes_the_requested_frames_and_they_show_a_scene(tmp_path):
 
 @pytest.mark.parametrize("args, message", [
     (["--scene", "moon"], "scene must be one of ['highway', 'town']"),
-    (["--route", "3"], "route must be an integer in [0, 2]"),
+    (["--route", "7"], "route must be an integer in [0, 6]"),
     (["--size", "161x96"], "width must be an even number"),
     (["--seconds", "nan"], "seconds must be in (0, 3600]"),
     (["--fps", "60"], "fps must be in [1, 20]"),

@@ -84,3 +84,19 @@ def test_short_highway_run_outlasts_the_random_policy(tmp_path):
         episodes, _ = run_highway(policy, 12, seed=7, vehicles=60, progress=False)
         survival[label] = summarise("highway", episodes).mean_duration
     assert survival["trained"] > survival["random"] + 4.0, survival   # seconds of 40
+
+
+@pytest.mark.slow
+def test_short_ray_run_reaches_the_destination_more_often_than_random(tmp_path):
+    from agents.sensor_eval import SensorPolicy, SensorRow, run_policy
+
+    # Seed 001's agent (softmax sampling, 30 units) on a near destination: 50-60 m east of the start,
+    # past cones and parked cars. At 6000 decisions it reached it in 8 of 10 episodes, random in none.
+    overrides = {"run.frames": "6000", "run.eval_interval": "100000", "run.checkpoint_interval": "100000",
+                 "task.goal": "[1, 0]", "task.start": "corner", "task.parked_cars": "2", "task.cones": "4"}
+    train("rays", "dqn", 0, tmp_path / "run", overrides, progress=False)
+    trained = SensorPolicy.load("rays", tmp_path / "run" / "policy.pt")
+    random = SensorPolicy("rays", None, trained.config, "random")
+    rows = {p.label: SensorRow.of("rays", p.label, run_policy(p, 10, seed=7, progress=False)) for p in (trained, random)}
+    assert rows[trained.label].success >= rows["random"].success + 0.3, rows
+    assert rows[trained.label].mean_return > rows["random"].mean_return + 2.0, rows

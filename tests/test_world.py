@@ -79,8 +79,8 @@ def test_driving_into_a_parked_car_is_a_collision():
 def test_bad_world_settings_are_rejected(town):
     with pytest.raises(ValueError, match="control_period must be a positive multiple"):
         World("town", control_period=0.0123)
-    with pytest.raises(IndexError, match=r"route must be an integer in \[0, 2\]"):
-        town.reset(route=5)
+    with pytest.raises(IndexError, match=r"route must be an integer in \[0, 6\]"):
+        town.reset(route=7)
     with pytest.raises(ValueError, match=r"s must be in \[0, "):
         town.reset(route=0, s=-1.0)
     with pytest.raises(ValueError, match=r"poses must have shape \(0, 3\)"):

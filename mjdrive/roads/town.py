@@ -22,13 +22,20 @@ from mjdrive.roads.shapes import Disc, Rect, Strip
 
 Node = tuple[int, int]
 
-# Seed 000 drives three routes; ours each contain a left and/or right turn.
-# Waypoints are grid nodes; consecutive nodes share a row or a column.
+# Seed 000 drives three routes (0-2); ours each contain a left and/or right turn.
+# Routes 3-6 cross the town straight, through two intersections: lane following
+# for a policy that sees only a camera and so cannot know where a route turns
+# (seed 003). Waypoints are grid nodes; consecutive nodes share a row or a column.
 DEFAULT_ROUTES: tuple[tuple[str, tuple[Node, ...]], ...] = (
     ("east then left", ((0, 1), (2, 1), (2, 3))),
     ("north then right", ((1, 0), (1, 2), (3, 2))),
     ("west, right, left", ((3, 1), (2, 1), (2, 2), (0, 2))),
+    ("straight east", ((0, 1), (3, 1))),
+    ("straight west", ((3, 2), (0, 2))),
+    ("straight north", ((1, 0), (1, 3))),
+    ("straight south", ((2, 3), (2, 0))),
 )
+STRAIGHT_ROUTES = (3, 4, 5, 6)
 
 
 @dataclass(frozen=True)

@@ -17,12 +17,16 @@ from mjdrive.tasks.driving import DrivingConfig, DrivingTask
 from mjdrive.tasks.highway import HighwayTask, HighwayTaskConfig
 from mjdrive.tasks.meta_actions import META_ACTIONS
 from mjdrive.tasks.multilane import MultilaneConfig, MultilaneTask
+from mjdrive.tasks.pixels import PixelConfig, PixelTask
+from mjdrive.tasks.rays import RAY_ACTIONS, RayConfig, RayTask
 
 TASKS = {
     "braking": (BrakingTask, BrakingConfig),        # seed 000
     "driving": (DrivingTask, DrivingConfig),        # seed 000
     "highway": (HighwayTask, HighwayTaskConfig),    # seed 002
     "multilane": (MultilaneTask, MultilaneConfig),  # seed 004
+    "pixels": (PixelTask, PixelConfig),             # seed 003
+    "rays": (RayTask, RayConfig),                   # seed 001
 }
 
 
@@ -63,6 +67,11 @@ __all__ = [
     "MultilaneConfig",
     "MultilaneTask",
     "ObservationSpec",
+    "PixelConfig",
+    "PixelTask",
+    "RAY_ACTIONS",
+    "RayConfig",
+    "RayTask",
     "StepResult",
     "Task",
     "make_task",

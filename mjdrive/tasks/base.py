@@ -25,13 +25,29 @@ class ObservationSpec:
     def size(self) -> int:
         return len(self.names)
 
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return (self.size,)
+
+
+@dataclass(frozen=True)
+class ImageSpec:
+    """One image observation: uint8 pixels of ``shape`` (channels, height, width), 0 to 255."""
+
+    shape: tuple[int, int, int]
+
+    def validate(self) -> None:
+        if len(self.shape) != 3 or any(not (1 <= n <= 4096) for n in self.shape):
+            raise ValueError(f"ImageSpec.shape must be (channels, height, width) in [1, 4096], got {self.shape!r}")
+
 
 @dataclass
 class StepResult:
     """What one step did.
 
     Attributes:
-        observations: key -> float32 vector, one per key of ``Task.observation_specs``.
+        observations: key -> float32 vector (or uint8 image, for an :class:`ImageSpec`),
+            one per key of ``Task.observation_specs``.
         reward: the task's reward for the step.
         terminated: the episode ended in a state of the task (collision, goal, off road).
         truncated: the episode was cut by the time limit.
@@ -48,15 +64,16 @@ class StepResult:
 
 
 # Why an episode ended, as the number a task writes into ``info["reason"]``.
-RUNNING, COLLISION, STOPPED, TIME_LIMIT, COMPLETED, OFF_ROAD = range(6)
-REASONS = ("running", "collision", "stopped", "time limit", "completed", "off road")
+RUNNING, COLLISION, STOPPED, TIME_LIMIT, COMPLETED, OFF_ROAD, LEFT_MAP = range(7)
+REASONS = ("running", "collision", "stopped", "time limit", "completed", "off road", "left the map")
 
 
 class Task(Protocol):
     """The interface :class:`mjdrive.envs.TaskEnv` relies on."""
 
-    observation_specs: dict[str, ObservationSpec]
+    observation_specs: dict[str, ObservationSpec | ImageSpec]
     observation_key: str          # the entry of observation_specs its policy reads
+    # policy_keys (optional): every entry its policy reads, observation_key first (pixels: image, speed)
     num_actions: int
     info_keys: tuple[str, ...]
 
@@ -71,3 +88,8 @@ def observation_vector(spec: ObservationSpec, values: dict[str, float]) -> np.nd
     """The float32 vector of ``values`` in ``spec``'s order, clipped to its bounds."""
     vector = np.array([values[name] for name in spec.names], dtype=np.float32)
     return np.clip(vector, spec.low, spec.high).astype(np.float32)
+
+
+def policy_keys(task) -> tuple[str, ...]:
+    """The observation entries ``task``'s policy reads, its ``observation_key`` first."""
+    return tuple(getattr(task, "policy_keys", (task.observation_key,)))

@@ -1,0 +1,219 @@
+"""Seed 003's camera steering task: steer from a grayscale camera frame and the speed alone.
+
+The policy sees the front camera as a 128 x 128 grayscale image (uint8,
+shape (1, 128, 128)) and the car's speed, and picks one of 13 steering
+values evenly spread over [-0.75, 0.75] (CARLA steer, negative = left). A PI
+speed controller holds 30 km/h underneath (seed 003 IV.D), easing off behind
+the car or red light ahead (the traffic model's gap, IDM), so that a crash is
+the steering's doing. Decisions run at 20 Hz, seed 003's loop rate.
+
+Seed 003 gives the reward only in words: "positive rewards encourage smooth
+lane-following and target-speed maintenance; collision and lane-departure
+events trigger penalty signals". Per step here:
+    lane_reward * max(0, 1 - |d| / lane_reward_width)
+  + speed_reward * max(0, 1 - |v - v_target| / v_target)
+  + collision_penalty [collision] + departure_penalty [departure]
+where a departure is |d| > departure_distance (into the oncoming lane) or the
+car's centre leaving the road (over the curb on the right).
+Episodes end on a collision, a lane departure, the route's end, or after
+``max_steps``. A camera cannot tell where a route turns, so the task drives
+the town's straight routes (3-6), through two intersections each, among traffic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from mjdrive.checks import check_range
+from mjdrive.controllers import FollowerConfig, SpeedPID
+from mjdrive.roads import wrap_angle
+from mjdrive.roads.town import STRAIGHT_ROUTES
+from mjdrive.scene import SceneConfig
+from mjdrive.sensors import SensorConfig, SensorRig
+from mjdrive.tasks.base import (
+    COLLISION,
+    COMPLETED,
+    OFF_ROAD,
+    RUNNING,
+    TIME_LIMIT,
+    ImageSpec,
+    ObservationSpec,
+    StepResult,
+    observation_vector,
+)
+from mjdrive.traffic import TownTrafficConfig
+from mjdrive.traffic.idm import IDMConfig, idm_acceleration
+from mjdrive.vehicle import Controls
+from mjdrive.world import World
+
+OBSERVATION_KEY = "pixels"
+SPEED_KEY = "pixels_speed"
+
+
+@dataclass(frozen=True)
+class PixelConfig:
+    """The camera steering task (SI units); seed 003's values where it gives them."""
+
+    steering_bins: int = 13              # seed 003: thirteen steering commands ...
+    max_steer: float = 0.75              # ... spanning -0.75 to +0.75 (CARLA steer)
+    target_speed: float = 30.0 / 3.6     # m/s: the PID holds 30 km/h (seed 003 IV.D)
+    image_size: int = 128                # pixels: 128 x 128 grayscale (seed 003 IV)
+    max_speed: float = 20.0              # m/s: the speed input's upper bound
+    lane_reward: float = 1.0             # per step at the lane centre ...
+    lane_reward_width: float = 1.75      # m: ... falling to 0 at this |d| (half a town lane)
+    speed_reward: float = 0.5            # per step at the target speed
+    collision_penalty: float = -100.0
+    departure_penalty: float = -100.0
+    departure_distance: float = 2.0      # m of |d| that is a lane departure, as is leaving the road (ends it)
+    max_steps: int = 1000                # seed 003's longest episodes: about 1000 steps
+    routes: tuple[int, ...] = STRAIGHT_ROUTES
+    random_start: bool = True            # start anywhere along the first 70 % of the route ...
+    start_offset: float = 0.5            # m: ... up to this far off the lane centre ...
+    start_heading: float = 0.1           # rad: ... and turned up to this much
+    traffic: int = 10                    # other cars in town (seed 003: NPC vehicles)
+    follow_traffic: bool = True          # the speed controller slows behind the car or red light ahead
+    control_period: float = 0.05         # s: the camera and controllers run at 20 Hz (seed 003 VI) ...
+    action_repeat: int = 1               # ... and a decision holds for this many periods
+    scenery_seed: int = 0
+    speed_control: FollowerConfig = field(default_factory=FollowerConfig)  # its speed_kp / speed_ki
+    idm: IDMConfig = field(default_factory=IDMConfig)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+
+    def validate(self) -> None:
+        check_range("PixelConfig.steering_bins", self.steering_bins, 2, 101, integer=True)
+        check_range("PixelConfig.max_steer", self.max_steer, 0.05, 1.0)
+        check_range("PixelConfig.target_speed", self.target_speed, 0.5, 30.0, "m/s")
+        check_range("PixelConfig.image_size", self.image_size, 16, 512, "pixels", integer=True)
+        check_range("PixelConfig.max_speed", self.max_speed, self.target_speed, 70.0, "m/s")
+        check_range("PixelConfig.lane_reward_width", self.lane_reward_width, 0.1, 10.0, "m")
+        check_range("PixelConfig.departure_distance", self.departure_distance, 0.5, 10.0, "m")
+        check_range("PixelConfig.max_steps", self.max_steps, 1, 100_000, integer=True)
+        check_range("PixelConfig.start_offset", self.start_offset, 0.0, 1.5, "m")
+        check_range("PixelConfig.start_heading", self.start_heading, 0.0, 0.5, "rad")
+        check_range("PixelConfig.traffic", self.traffic, 0, 200, integer=True)
+        check_range("PixelConfig.control_period", self.control_period, 0.01, 0.5, "s")
+        check_range("PixelConfig.action_repeat", self.action_repeat, 1, 20, integer=True)
+        if not self.routes or any(r not in range(7) for r in self.routes):
+            raise ValueError(f"PixelConfig.routes must be town route indices in [0, 6], got {self.routes!r}")
+        self.speed_control.validate()
+        self.sensors.validate()
+
+
+def steering_values(config: PixelConfig) -> np.ndarray:
+    """The CARLA steer of each action, (steering_bins,), evenly from -max_steer to +max_steer."""
+    return np.linspace(-config.max_steer, config.max_steer, config.steering_bins)
+
+
+class PixelTask:
+    """One world of the camera steering task; see the module docstring."""
+
+    observation_key = OBSERVATION_KEY
+    policy_keys = (OBSERVATION_KEY, SPEED_KEY)  # the image, then the speed
+    info_keys = ("reason", "speed", "d", "phi", "s", "x", "y", "steer")
+    on_control_step = None  # called with the task after each 20 Hz control period (films)
+
+    def __init__(self, config: PixelConfig | None = None):
+        self.config = cfg = config or PixelConfig()
+        cfg.validate()
+        self.observation_specs = self.policy_specs(cfg)
+        self.steers = steering_values(cfg)
+        self.num_actions = cfg.steering_bins
+        sensors = replace(cfg.sensors, camera_width=cfg.image_size, camera_height=cfg.image_size)
+        traffic = TownTrafficConfig(vehicles=cfg.traffic) if cfg.traffic else None
+        self.world = World("town", control_period=cfg.control_period, traffic=traffic,
+                           scene_config=SceneConfig(seed=cfg.scenery_seed))
+        self.rig = SensorRig(self.world, sensors)
+        self.speed_pid = SpeedPID(cfg.speed_control)
+        self._steps_left = 0
+
+    @staticmethod
+    def policy_specs(config: PixelConfig) -> dict:
+        """The policy's inputs from the config alone: the image and the speed."""
+        size = config.image_size
+        return {OBSERVATION_KEY: ImageSpec((1, size, size)),
+                SPEED_KEY: ObservationSpec(("v",), (0.0,), (config.max_speed,))}
+
+    # --- episodes ---------------------------------------------------------------------
+
+    def reset(self, seed: int, route: int | None = None) -> dict[str, np.ndarray]:
+        """Start an episode from ``seed`` on ``route`` (default: drawn from ``config.routes``)."""
+        cfg, world = self.config, self.world
+        rng = np.random.default_rng(seed)
+        route = int(rng.choice(cfg.routes)) if route is None else route
+        length = world.network.route(route).length
+        s = rng.uniform(0.0, 0.7 * length) if cfg.random_start else 0.0
+        speed = rng.uniform(0.0, cfg.target_speed) if cfg.random_start else 0.0
+        world.reset(route, s=s, speed=speed, seed=int(rng.integers(2**31)))
+        if cfg.random_start:  # off the centre line, so the policy meets corrections from the start
+            x, y, yaw = world.route.start_pose(s)
+            offset = rng.uniform(-cfg.start_offset, cfg.start_offset)
+            turn = rng.uniform(-cfg.start_heading, cfg.start_heading)
+            world.car.place(world.data, x - offset * np.sin(yaw), y + offset * np.cos(yaw), yaw + turn, speed)
+        self.rig.reset()
+        self.speed_pid.reset()
+        self._steps_left = cfg.max_steps
+        return self.observe()
+
+    def step(self, action: int) -> StepResult:
+        """Steer with bin ``action`` (0 = full left, steering_bins - 1 = full right) for one period."""
+        if not (isinstance(action, (int, np.integer)) and 0 <= action < self.num_actions):
+            raise ValueError(f"pixel action must be an integer in [0, {self.num_actions - 1}], got {action!r}")
+        cfg, world = self.config, self.world
+        collided = False
+        for _ in range(cfg.action_repeat):
+            speed = world.car.speed(world.data)
+            throttle, brake = self.speed_pid.pedals(self._target_speed(speed), speed, world.control_period)
+            world.step(Controls(throttle=throttle, steer=float(self.steers[action]), brake=brake))
+            if self.on_control_step is not None:
+                self.on_control_step(self)
+            collided = collided or world.contacts.collided
+            if collided:
+                break
+        self._steps_left -= 1
+
+        state = world.frenet()
+        d, speed = float(state.d[0]), world.car.speed(world.data)
+        # A departure: into the oncoming lane beyond departure_distance, or over the curb on the
+        # right (the car's centre off the road, 1.75 m from the lane centre in town).
+        departed = abs(d) > cfg.departure_distance or not bool(state.on_road[0])
+        terms = {
+            "lane": cfg.lane_reward * max(0.0, 1.0 - abs(d) / cfg.lane_reward_width),
+            "speed": cfg.speed_reward * max(0.0, 1.0 - abs(speed - cfg.target_speed) / cfg.target_speed),
+            "collision": cfg.collision_penalty * float(collided),
+            "departure": cfg.departure_penalty * float(departed and not collided),
+        }
+        if collided:
+            reason = COLLISION
+        elif departed:
+            reason = OFF_ROAD
+        elif state.s[0] >= world.route.length - 2.0:
+            reason = COMPLETED
+        else:
+            reason = RUNNING
+        truncated = reason == RUNNING and self._steps_left <= 0
+        x, y, yaw = world.car.pose(world.data)
+        phi = float(wrap_angle(yaw - world.route.path.heading(state.s)[0]))
+        info = {"reason": TIME_LIMIT if truncated else reason, "speed": speed, "d": d, "phi": phi,
+                "s": float(state.s[0]), "x": float(x), "y": float(y), "steer": float(self.steers[action])}
+        return StepResult(self.observe(), float(sum(terms.values())), reason != RUNNING, truncated,
+                          terms, info)
+
+    def _target_speed(self, speed: float) -> float:
+        """30 km/h, or less behind the car or red light ahead (IDM one second ahead)."""
+        cfg, traffic = self.config, self.world.traffic
+        if not cfg.follow_traffic or traffic is None:
+            return cfg.target_speed
+        gap, leader_speed = traffic.ego_leader
+        accel = float(idm_acceleration(speed, cfg.target_speed, gap, leader_speed, cfg.idm))
+        return min(cfg.target_speed, max(0.0, speed + accel))
+
+    def observe(self) -> dict[str, np.ndarray]:
+        """The policy's inputs now (renders the camera): image (1, H, W) uint8, speed (1,) m/s."""
+        speed = self.world.car.speed(self.world.data)
+        return {OBSERVATION_KEY: self.rig.render_gray()[None],
+                SPEED_KEY: observation_vector(self.observation_specs[SPEED_KEY], {"v": speed})}
+
+    def close(self) -> None:
+        self.rig.close()

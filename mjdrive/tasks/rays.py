@@ -1,0 +1,256 @@
+"""Seed 001's destination-seeking car: three rangefinder beams, the bearing and the distance.
+
+The car starts at one corner of the town (by node (0, 0), heading east along
+the town's south street) and must reach the far
+corner (node (3, 3)) along the streets without hitting anything: the curbs,
+and the parked cars and traffic cones spread over the streets at each reset
+(seed 001's car must "follow the path or the road without hitting any
+obstacles"). It sees three beams (straight ahead and 30 degrees either side,
+as far as ``ray_range``; each beam is a pair of level rays, one at
+``ray_height`` for car bodies and cones and one at ``curb_ray_height`` for
+the 0.15 m curbs, reading the nearer) and the bearing (rad, + = to the left)
+and distance (m) to the destination.
+
+Actions (seed 001 Table 4-1) turn a heading command: keep it, +20 degrees
+(right, as in the paper's table) or -20 degrees (left); a steering loop at the
+world's 20 Hz turns the car towards the command, and a PI loop holds the fixed
+``speed``. A decision lasts ``decision_period``.
+
+Reward (seed 001 section 4.2): ``hit_reward`` on a hit, which ends the
+episode; ``goal_reward`` on reaching the destination (ends it too);
+``closer_reward`` when the distance fell during the decision, else
+``farther_reward``; plus ``edge_reward`` within ``edge_margin`` of the map's
+edge. Mounting a curb (the car's centre leaving the road) and leaving the map
+count as hits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from mjdrive.checks import check_range
+from mjdrive.controllers import FollowerConfig, SpeedPID
+from mjdrive.roads import TownConfig, wrap_angle
+from mjdrive.scene import SceneConfig
+from mjdrive.sensors import SensorConfig, SensorRig
+from mjdrive.tasks.base import (
+    COLLISION,
+    COMPLETED,
+    LEFT_MAP,
+    OFF_ROAD,
+    RUNNING,
+    TIME_LIMIT,
+    ObservationSpec,
+    StepResult,
+    observation_vector,
+)
+from mjdrive.vehicle import Controls
+from mjdrive.world import World
+
+OBSERVATION_KEY = "rays_observation"
+KEEP, RIGHT, LEFT = 0, 1, 2
+RAY_ACTIONS = ("keep heading", "turn right 20 deg", "turn left 20 deg")  # seed 001 Table 4-1: 0, +20, -20
+_TURN = {KEEP: 0.0, RIGHT: -1.0, LEFT: 1.0}  # sign of the heading change (+ = left, counter-clockwise)
+_CORNER_LANE = "street (0, 0)->(1, 0)"  # the corner start: heading east along the town's south edge
+
+
+@dataclass(frozen=True)
+class RayConfig:
+    """The destination-seeking task (SI units); seed 001's rewards and actions."""
+
+    hit_reward: float = -5.0            # seed 001: hitting an obstacle
+    goal_reward: float = 2.5            # reaching the destination
+    closer_reward: float = 0.1          # moving towards the destination
+    farther_reward: float = -0.05       # moving away from it
+    edge_reward: float = -0.1           # too close to the edges of the map
+    edge_margin: float = 10.0           # m from the map's edge that is "too close"
+    turn: float = np.radians(20.0)      # rad: seed 001's 20 degree increments
+    speed: float = 3.0                  # m/s, held fixed
+    decision_period: float = 0.4        # s per action (8 steering updates at 20 Hz)
+    steer_gain: float = 3.0             # CARLA steer per rad of heading error (19 of 20 deg in 1.2 s)
+    max_heading_lead: float = np.radians(60.0)  # rad the command may lead the car's heading
+    goal: tuple[int, int] = (3, 3)      # town node of the destination: the far corner
+    start: str = "corner"               # "corner": by node (0, 0), heading east; "anywhere": any street lane
+    start_heading: float = 0.05         # rad: the start heading's spread about the lane's
+    goal_radius: float = 8.0            # m from the destination that counts as reached
+    max_decisions: int = 800            # 320 s
+    parked_cars: int = 12               # obstacles drawn onto the streets at each reset
+    cones: int = 20
+    obstacle_clearance: float = 25.0    # m kept free around the start
+    ray_range: float = 20.0             # m a beam reads when it hits nothing
+    ray_height: float = 0.5             # m: car bodies and cones
+    curb_ray_height: float = 0.1        # m: below the curbs' 0.15 m
+    max_distance: float = 400.0         # m: the distance input's upper bound
+    scenery_seed: int = 0
+    speed_control: FollowerConfig = field(default_factory=FollowerConfig)
+
+    def validate(self) -> None:
+        for name in ("hit_reward", "goal_reward", "closer_reward", "farther_reward", "edge_reward"):
+            check_range(f"RayConfig.{name}", getattr(self, name), -1e3, 1e3)
+        check_range("RayConfig.turn", self.turn, 0.01, np.pi / 2, "rad")
+        check_range("RayConfig.speed", self.speed, 0.5, 20.0, "m/s")
+        check_range("RayConfig.decision_period", self.decision_period, 0.05, 5.0, "s")
+        check_range("RayConfig.goal_radius", self.goal_radius, 1.0, 50.0, "m")
+        check_range("RayConfig.start_heading", self.start_heading, 0.0, 0.5, "rad")
+        check_range("RayConfig.max_decisions", self.max_decisions, 1, 100_000, integer=True)
+        check_range("RayConfig.parked_cars", self.parked_cars, 0, 48, integer=True)
+        check_range("RayConfig.cones", self.cones, 0, 200, integer=True)
+        check_range("RayConfig.ray_range", self.ray_range, 1.0, 200.0, "m")
+        check_range("RayConfig.ray_height", self.ray_height, 0.2, 1.5, "m")
+        check_range("RayConfig.curb_ray_height", self.curb_ray_height, 0.02, 0.14, "m")
+        if self.start not in ("corner", "anywhere"):
+            raise ValueError(f"RayConfig.start must be 'corner' or 'anywhere', got {self.start!r}")
+        if len(self.goal) != 2 or any(not (0 <= g <= 3) for g in self.goal):
+            raise ValueError(f"RayConfig.goal must be a town node (i, j) with i, j in [0, 3], got {self.goal!r}")
+        self.speed_control.validate()
+
+
+class RayTask:
+    """One world of the destination-seeking task; see the module docstring."""
+
+    observation_key = OBSERVATION_KEY
+    info_keys = ("reason", "distance", "x", "y", "min_ray", "turn")
+    num_actions = len(RAY_ACTIONS)
+    on_control_step = None  # called with the task after each 20 Hz control period (films)
+
+    def __init__(self, config: RayConfig | None = None):
+        self.config = cfg = config or RayConfig()
+        cfg.validate()
+        self.observation_specs = {OBSERVATION_KEY: self.policy_spec(cfg)}
+        self.world = world = World("town", mocap_cars=cfg.parked_cars, cones=cfg.cones,
+                                   scene_config=SceneConfig(seed=cfg.scenery_seed))
+        self.rig = SensorRig(world, SensorConfig(ray_height=cfg.ray_height, ray_low_height=cfg.curb_ray_height,
+                                                 ray_level=True, ray_range=cfg.ray_range))
+        self.speed_pid = SpeedPID(cfg.speed_control)
+        self.steps_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
+        self.goal = np.array(cfg.goal, dtype=float) * TownConfig().pitch  # nodes sit at (i, j) x pitch
+        self._streets = [lane for lane in world.network.lanes if lane.name.startswith("street")]
+        self._heading_command = 0.0
+        self._distance = 0.0
+        self._decisions_left = 0
+
+    @staticmethod
+    def policy_spec(config: RayConfig) -> ObservationSpec:
+        r = config.ray_range
+        return ObservationSpec(("ray_centre", "ray_left", "ray_right", "bearing", "distance"),
+                               (0.0, 0.0, 0.0, -np.pi, 0.0), (r, r, r, np.pi, config.max_distance))
+
+    # --- episodes ---------------------------------------------------------------------
+
+    def reset(self, seed: int) -> dict[str, np.ndarray]:
+        """Start at the town's first corner (or anywhere, see ``config.start``), obstacles drawn
+        from ``seed``."""
+        cfg, world = self.config, self.world
+        rng = np.random.default_rng(seed)
+        world.reset(0)
+        if cfg.start == "corner":
+            lane = next(lane for lane in world.network.lanes if lane.name == _CORNER_LANE)
+            s = rng.uniform(0.0, 10.0)
+        else:
+            lane = self._streets[rng.integers(len(self._streets))]
+            s = rng.uniform(0.0, lane.length - 10.0)
+        point, heading = lane.path.pose_at(np.array([s]))
+        x, y = (float(v) for v in point[0])
+        yaw = float(heading[0]) + rng.uniform(-cfg.start_heading, cfg.start_heading)
+        world.car.place(world.data, x, y, yaw, cfg.speed)
+        self._place_obstacles(rng, np.array([x, y]))
+        self.speed_pid.reset()
+        self._heading_command = yaw
+        self._distance = self._goal_distance()
+        self._decisions_left = cfg.max_decisions
+        return {OBSERVATION_KEY: self._observe()}
+
+    def _place_obstacles(self, rng, start: np.ndarray) -> None:
+        """Parked cars at the curb side of random street lanes, cones anywhere across them."""
+        cfg, world = self.config, self.world
+
+        def spots(count: int, offsets) -> np.ndarray:
+            chosen = []
+            while len(chosen) < count:
+                lane = self._streets[rng.integers(len(self._streets))]
+                s = rng.uniform(8.0, lane.length - 8.0)
+                point, heading = lane.path.pose_at(np.array([s]), np.array([offsets()]))
+                pose = np.array([point[0, 0], point[0, 1], heading[0]])
+                if np.linalg.norm(pose[:2] - start) > cfg.obstacle_clearance:
+                    chosen.append(pose)
+            return np.array(chosen).reshape(count, 3)
+
+        half = 0.5 * self._streets[0].width
+        if cfg.parked_cars:
+            world.set_mocap_poses(spots(cfg.parked_cars, lambda: -(half - 1.0)))
+        if cfg.cones:
+            world.set_cone_positions(spots(cfg.cones, lambda: rng.uniform(-half + 0.3, half - 0.3))[:, :2])
+        mujoco.mj_forward(world.model, world.data)
+
+    def step(self, action: int) -> StepResult:
+        """Turn the heading command by action ``action`` (KEEP, RIGHT, LEFT) and drive one decision."""
+        if not (isinstance(action, (int, np.integer)) and 0 <= action < self.num_actions):
+            raise ValueError(f"ray action must be an integer in [0, {self.num_actions - 1}], got {action!r}")
+        cfg, world = self.config, self.world
+        self._heading_command += _TURN[int(action)] * cfg.turn
+        hit = off_road = False
+        for _ in range(self.steps_per_decision):
+            world.step(self._controls())
+            if self.on_control_step is not None:
+                self.on_control_step(self)
+            hit = world.contacts.collided
+            off_road = not bool(world.network.layout.on_road(world.car.pose(world.data)[None, :2])[0])
+            if hit or off_road:
+                break
+        self._decisions_left -= 1
+        x, y, _ = world.car.pose(world.data)
+        distance = self._goal_distance()
+        reached = distance <= cfg.goal_radius
+        off_map = not self._inside(x, y, 0.0)
+        terms = {
+            "hit": cfg.hit_reward * float(hit or off_road or off_map),
+            "goal": cfg.goal_reward * float(reached and not (hit or off_road)),
+            "progress": cfg.closer_reward if distance < self._distance else cfg.farther_reward,
+            "edge": cfg.edge_reward * float(not self._inside(x, y, cfg.edge_margin)),
+        }
+        self._distance = distance
+        reason = (COLLISION if hit else LEFT_MAP if off_map else OFF_ROAD if off_road
+                  else COMPLETED if reached else RUNNING)
+        truncated = reason == RUNNING and self._decisions_left <= 0
+        observation = self._observe()
+        info = {"reason": TIME_LIMIT if truncated else reason, "distance": distance, "x": float(x), "y": float(y),
+                "min_ray": float(observation[:3].min()), "turn": _TURN[int(action)]}
+        return StepResult({OBSERVATION_KEY: observation}, float(sum(terms.values())), reason != RUNNING,
+                          truncated, terms, info)
+
+    # --- control and sensing ------------------------------------------------------------
+
+    def _controls(self) -> Controls:
+        """Steer towards the heading command and hold the speed. The command is first clamped to
+        within ``max_heading_lead`` of the car's heading (it is updated here), so that turning
+        on and on cannot wind it up."""
+        cfg, world = self.config, self.world
+        yaw = float(world.car.pose(world.data)[2])
+        lead = float(np.clip(wrap_angle(self._heading_command - yaw), -cfg.max_heading_lead, cfg.max_heading_lead))
+        self._heading_command = yaw + lead
+        speed = world.car.speed(world.data)
+        throttle, brake = self.speed_pid.pedals(cfg.speed, speed, world.control_period)
+        steer = float(np.clip(-cfg.steer_gain * lead, -1.0, 1.0))  # CARLA: negative steers left
+        return Controls(throttle=throttle, steer=steer, brake=brake)
+
+    def _goal_distance(self) -> float:
+        return float(np.linalg.norm(self.world.car.pose(self.world.data)[:2] - self.goal))
+
+    def _inside(self, x: float, y: float, margin: float) -> bool:
+        xmin, ymin, xmax, ymax = self.world.network.layout.extent
+        return xmin + margin <= x <= xmax - margin and ymin + margin <= y <= ymax - margin
+
+    def _observe(self) -> np.ndarray:
+        world = self.world
+        x, y, yaw = world.car.pose(world.data)
+        dx, dy = self.goal - np.array([x, y])
+        values = dict(zip(("ray_centre", "ray_left", "ray_right"), self.rig.rays()))
+        values["bearing"] = float(wrap_angle(np.arctan2(dy, dx) - yaw))
+        values["distance"] = float(np.hypot(dx, dy))
+        return observation_vector(self.observation_specs[OBSERVATION_KEY], values)
+
+    def close(self) -> None:
+        self.rig.close()

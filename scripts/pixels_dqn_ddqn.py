@@ -1,0 +1,117 @@
+"""Seed 003's comparison: DQN against Double DQN steering from camera frames, over training seeds.
+
+For each algorithm and seed this trains a pixel policy with the project's own
+command (``mjdrive train pixels --algo A --seed S``: seed 003's values, 150
+episodes; skipped when the run directory already holds a finished run), then
+evaluates its final policy greedily on the same ``--episodes`` episodes (as
+``mjdrive eval pixels`` does: one world, so every policy meets the same starts and
+traffic) and prints collision rate, lane departures, mean lane deviation,
+episode length and return as mean ± spread over seeds, the training time of
+each run, and the greedy inference latency per frame on one thread. Rerun with:
+
+    python scripts/pixels_dqn_ddqn.py [--seeds 0 1 2] [--episodes 30] [--jobs 2]
+
+Training and evaluation run in ``--jobs`` processes at once (one core each).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+import mjdrive  # noqa: F401  (EGL before MuJoCo)
+from agents.checkpoints import load_policy_file
+from agents.config import train_config
+from agents.experiments import train_run
+from agents.report import plot_collision_rate
+from agents.sensor_eval import EVAL_SEED, SensorPolicy, SensorRow, pixel_latency, run_policy, table
+from mjdrive.files import write_text_atomically
+
+RUNS = Path("runs")
+MEASURES = (("collisions", 100, " %"), ("departures", 100, " %"), ("success", 100, " %"),
+            ("mean_abs_d", 1, " m"), ("mean_length", 1, ""), ("mean_return", 1, ""))
+
+
+def run_dir(algo: str, seed: int) -> Path:
+    return RUNS / f"pixels_{algo}_seed{seed}"
+
+
+def train(algo: str, seed: int) -> None:
+    train_run("pixels", algo, seed, run_dir(algo, seed))
+
+
+def evaluate(algo: str, seed: int, episodes: int) -> dict:
+    """The final policy's row over ``episodes`` evaluation episodes; cached in the run directory."""
+    cache = run_dir(algo, seed) / f"eval_{episodes}.json"
+    if cache.exists():
+        return json.loads(cache.read_text())
+    policy = SensorPolicy.load("pixels", run_dir(algo, seed) / "policy.pt")
+    row = SensorRow.of("pixels", f"{algo} seed {seed}", run_policy(policy, episodes, EVAL_SEED, progress=False))
+    write_text_atomically(cache, json.dumps(asdict(row)))
+    return asdict(row)
+
+
+def random_row(episodes: int) -> SensorRow:
+    policy = SensorPolicy("pixels", None, train_config("pixels").task, "uniform random")
+    return SensorRow.of("pixels", "uniform random", run_policy(policy, episodes, EVAL_SEED, progress=False))
+
+
+def training_seconds(algo: str, seed: int) -> float:
+    with open(run_dir(algo, seed) / "train.csv") as f:
+        return float(list(csv.DictReader(f))[-1]["seconds"])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--episodes", type=int, default=30)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--plots", default="docs/images/results", help="folder for the PNG plots")
+    args = parser.parse_args()
+    RUNS.mkdir(exist_ok=True)
+    jobs = [(a, s) for s in args.seeds for a in ("ddqn", "dqn")]
+    with ThreadPoolExecutor(args.jobs) as pool:  # each job is a training process
+        list(pool.map(lambda job: train(*job), jobs))
+    # Evaluations run in worker processes: in threads they would share one interpreter lock.
+    with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        scores = dict(zip(jobs, pool.map(evaluate, *zip(*jobs), [args.episodes] * len(jobs))))
+        baseline = pool.submit(random_row, args.episodes).result()
+    print(f"{args.episodes} evaluation episodes per policy, the same for all; mean ± spread over "
+          f"{len(args.seeds)} seeds")
+    print("| algorithm | " + " | ".join(name.replace("_", " ") for name, _, _ in MEASURES) + " |")
+    print("|---|" + "---|" * len(MEASURES))
+    for algo in ("dqn", "ddqn"):
+        cells = []
+        for name, scale, unit in MEASURES:
+            values = np.array([scores[(algo, s)][name] for s in args.seeds]) * scale
+            cells.append(f"{values.mean():.2f} ± {values.std():.2f}{unit}" if unit == " m"
+                         else f"{values.mean():.1f} ± {values.std():.1f}{unit}")
+        print(f"| {algo} | " + " | ".join(cells) + " |")
+    print("\nper run, and the uniform-random baseline on the same episodes")
+    rows = [SensorRow(**scores[job]) for job in jobs] + [baseline]
+    print(table("pixels", rows))
+    print("\n| run | command | frames | episodes | training time (s) |")
+    print("|---|---|---|---|---|")
+    for algo, seed in jobs:
+        policy = load_policy_file(run_dir(algo, seed) / "policy.pt")
+        print(f"| {algo} seed {seed} | `{policy.command}` | {policy.frames} | {policy.episodes} | "
+              f"{training_seconds(algo, seed):.0f} |")
+    latency = pixel_latency(SensorPolicy.load("pixels", run_dir("ddqn", args.seeds[0]) / "policy.pt"))
+    print(f"\ngreedy inference per frame, one thread: {latency.total_ms:.2f} ms (render and grayscale "
+          f"{latency.render_ms:.2f} ms, network {latency.network_ms:.2f} ms; seed 003's budget 50 ms)")
+    plots = Path(args.plots)
+    plot_collision_rate(plots / "pixels_training.png",
+                        {f"{a} seed {s}": run_dir(a, s) / "train.csv" for a, s in jobs},
+                        "pixels: collision rate over training (last 20 episodes)")
+    print(f"plot         {plots / 'pixels_training.png'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,135 @@
+"""The learning side of seeds 003 and 001: the pixel CNN, its checkpoints, uint8 replay, softmax sampling."""
+
+from dataclasses import replace
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+import mjdrive  # noqa: F401
+from agents.checkpoints import CheckpointError, PolicyFile
+from agents.config import train_config
+from agents.dqn import SoftmaxSampling, make_actor, make_buffer
+from agents.networks import build_q_network
+from agents.policies import actor_from_policy, load_actor
+from mjdrive.configs import flatten
+from mjdrive.envs import make_env
+from mjdrive.tasks import PixelConfig, PixelTask
+from mjdrive.tasks.pixels import OBSERVATION_KEY as PIXELS
+from mjdrive.tasks.pixels import SPEED_KEY
+
+
+def pixel_policy_file(network: str = "cnn", seed: int = 0) -> PolicyFile:
+    torch.manual_seed(seed)
+    config = train_config("pixels")
+    specs = PixelTask.policy_specs(config.task)
+    image, speed = specs[PIXELS], specs[SPEED_KEY]
+    q = build_q_network(network, [image, speed], 13, (256, 32)).eval()
+    return PolicyFile(task="pixels", algo="ddqn", observation_key=PIXELS, observation_names=list(speed.names),
+                      low=list(speed.low), high=list(speed.high), num_actions=13, hidden=[256, 32],
+                      state_dict=q.state_dict(), config=flatten(config), command="test", seed=seed, frames=0,
+                      episodes=0, network=network, input_keys=[PIXELS, SPEED_KEY], image_shape=list(image.shape))
+
+
+def frames(n: int = 8, seed: int = 0) -> TensorDict:
+    g = torch.Generator().manual_seed(seed)
+    images = torch.randint(0, 256, (n, 1, 128, 128), dtype=torch.uint8, generator=g)
+    return TensorDict({PIXELS: images, SPEED_KEY: 10 * torch.rand(n, 1, generator=g)}, [n])
+
+
+@pytest.mark.parametrize("network, parameters", [("cnn", 671_149), ("cnn_seed003", 2_440_621)])
+def test_the_pixel_networks_have_seed_003s_layers(network, parameters):
+    specs = PixelTask.policy_specs(PixelConfig())
+    q = build_q_network(network, [specs[PIXELS], specs[SPEED_KEY]], 13, (256, 32))
+    convolutions = [m for m in q.modules() if isinstance(m, torch.nn.Conv2d)]
+    norms = [m for m in q.modules() if isinstance(m, torch.nn.BatchNorm2d)]
+    linears = [m for m in q.modules() if isinstance(m, torch.nn.Linear)]
+    assert [c.out_channels for c in convolutions] == [32, 64, 64] and len(norms) == 3
+    assert [m.out_features for m in linears] == [256, 32, 13]
+    assert sum(p.numel() for p in q.parameters()) == parameters
+    assert q.eval()(frames()[PIXELS], frames()[SPEED_KEY]).shape == (8, 13)
+
+
+def test_pixel_checkpoint_round_trip_gives_identical_actions(tmp_path):
+    original = pixel_policy_file(seed=4)
+    original.save(tmp_path / "pixels.pt")
+    loaded, info = load_actor(tmp_path / "pixels.pt", "pixels")
+    expected = actor_from_policy(original)(frames())["action_value"]
+    assert torch.equal(loaded(frames())["action_value"], expected)
+    assert (info.network, info.image_shape) == ("cnn", [1, 128, 128])
+
+
+def test_a_pixel_checkpoint_that_does_not_fit_is_refused(tmp_path):
+    wrong = pixel_policy_file()
+    wrong.network = "cnn_seed003"  # the weights are the lighter network's
+    wrong.save(tmp_path / "wrong.pt")
+    with pytest.raises(CheckpointError, match="weights do not fit"):
+        load_actor(tmp_path / "wrong.pt", "pixels")
+    small = pixel_policy_file()
+    small.config = {**small.config, "task.image_size": 64}
+    small.save(tmp_path / "small.pt")
+    with pytest.raises(CheckpointError, match=r"image \[1, 128, 128\] do not match"):
+        load_actor(tmp_path / "small.pt", "pixels")
+
+
+def test_replay_stores_camera_frames_as_uint8():
+    config = train_config("pixels", {"task.traffic": "0"})
+    env = make_env("pixels", config.task, num_worlds=2, seed=0)
+    try:
+        buffer = make_buffer(replace(config.dqn, batch_size=4))
+        buffer.extend(env.rollout(3, break_when_any_done=False).reshape(-1).exclude("info", ("next", "info")))
+        sample = buffer.sample()
+        assert sample[PIXELS].dtype == torch.uint8 and sample["next", PIXELS].dtype == torch.uint8
+        assert sample[PIXELS].shape == (4, 1, 128, 128)
+        assert config.dqn.buffer_size == 10_000 and config.dqn.gamma == 0.9 and config.dqn.lr == 1e-3
+    finally:
+        env.close()
+
+
+def test_softmax_sampling_follows_the_q_values_and_is_greedy_in_evaluation():
+    values = torch.tensor([[0.0, 0.02, 0.01]]).expand(4000, 3)
+    td = TensorDict({"action_value": values, "action": torch.zeros(4000, dtype=torch.int64)}, [4000])
+    torch.manual_seed(0)
+    with set_exploration_type(ExplorationType.RANDOM):
+        drawn = SoftmaxSampling(100.0)(td.clone())["action"]
+    share = torch.bincount(drawn, minlength=3).float() / 4000
+    expected = torch.softmax(100.0 * values[0], dim=0)  # seed 001: softmax(100 Q)
+    assert torch.allclose(share, expected, atol=0.03)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        assert (SoftmaxSampling(100.0)(td.clone())["action"] == 0).all()  # left as the actor chose
+
+
+def test_the_ray_actor_has_seed_001s_30_unit_layer():
+    config = train_config("rays")
+    env = make_env("rays", config.task, num_worlds=1, seed=0)
+    try:
+        task = env.tasks[0]
+        actor = make_actor([task.observation_specs[task.observation_key]], (task.observation_key,),
+                           env.action_spec, config.dqn)
+        linears = [m for m in actor.modules() if isinstance(m, torch.nn.Linear)]
+        assert [(m.in_features, m.out_features) for m in linears] == [(5, 30), (30, 3)]
+        assert config.dqn.exploration == "softmax" and config.dqn.softmax_temperature == 100.0
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("task, algo", [("pixels", "ddqn"), ("rays", "dqn")])
+def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo):
+    from agents.policies import task_config_of
+    from agents.sensor_eval import SHIPPED
+
+    path = SHIPPED[task]
+    assert path.name == f"{task}_{algo}_seed0.pt"
+    actor, policy = load_actor(path, task)
+    assert (policy.task, policy.algo, policy.seed) == (task, algo, 0)  # as the file is named
+    assert policy.command.startswith(f"mjdrive train {task} --algo {algo} --seed 0")
+    config = train_config(task)
+    assert flatten(task_config_of(policy)) == flatten(config.task)  # today's task made it
+    assert policy.config["dqn.network"] == config.dqn.network and policy.hidden == list(config.dqn.hidden)
+    assert path.stat().st_size < 3_000_000
+    if task == "pixels":
+        td = actor(frames(4))
+    else:
+        td = actor(TensorDict({policy.observation_key: torch.rand(4, 5) * 20}, [4]))
+    assert td["action"].max() < policy.num_actions

@@ -1,0 +1,176 @@
+"""Seed 003's camera steering task and seed 001's ray task: observations, actions, rewards, endings."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from mjdrive.envs import make_env
+from mjdrive.roads.town import STRAIGHT_ROUTES
+from mjdrive.tasks import PixelConfig, RayConfig, make_task
+from mjdrive.tasks.base import COLLISION, COMPLETED, OFF_ROAD
+from mjdrive.tasks.pixels import OBSERVATION_KEY as PIXELS
+from mjdrive.tasks.pixels import SPEED_KEY, steering_values
+from mjdrive.tasks.rays import KEEP, LEFT, RIGHT
+from mjdrive.tasks.rays import OBSERVATION_KEY as RAYS
+
+
+@pytest.fixture(scope="module")
+def pixel_task():
+    task = make_task("pixels", PixelConfig(traffic=0, random_start=False))
+    yield task
+    task.close()
+
+
+@pytest.fixture(scope="module")
+def ray_task():
+    task = make_task("rays", RayConfig(parked_cars=2, cones=2))
+    yield task
+    task.close()
+
+
+def test_the_13_bins_span_seed_003s_steering_range():
+    steers = steering_values(PixelConfig())
+    assert len(steers) == 13
+    assert steers[0] == pytest.approx(-0.75) and steers[6] == pytest.approx(0.0) and steers[12] == pytest.approx(0.75)
+    assert np.allclose(np.diff(steers), 0.125)
+
+
+def test_pixel_observations_match_their_specs():
+    env = make_env("pixels", PixelConfig(traffic=0), num_worlds=2, seed=0)
+    try:
+        td = env.reset()
+        spec = env.observation_spec
+        assert td[PIXELS].dtype == torch.uint8 and td[PIXELS].shape == (2, 1, 128, 128)
+        assert td[SPEED_KEY].dtype == torch.float32 and td[SPEED_KEY].shape == (2, 1)
+        assert spec[PIXELS].dtype == torch.uint8 and spec[PIXELS].is_in(td[PIXELS])
+        assert spec[SPEED_KEY].is_in(td[SPEED_KEY])
+        td = env.rand_step(td)
+        assert spec[PIXELS].is_in(td["next", PIXELS])
+        # A camera image of a town street: sky, buildings and road, not a blank frame.
+        assert td["next", PIXELS].float().std() > 20
+    finally:
+        env.close()
+
+
+def test_a_right_bin_turns_the_car_right_and_the_pid_holds_30_kmh(pixel_task):
+    pixel_task.reset(0, route=STRAIGHT_ROUTES[0])
+    for _ in range(250):  # 12.5 s straight from rest
+        result = pixel_task.step(6)
+    assert result.info["speed"] == pytest.approx(30 / 3.6, abs=0.3)
+    yaw = pixel_task.world.car.pose(pixel_task.world.data)[2]
+    for _ in range(10):
+        result = pixel_task.step(12)
+    assert result.info["steer"] == pytest.approx(0.75)
+    turned = pixel_task.world.car.pose(pixel_task.world.data)[2] - yaw
+    assert turned < -0.2  # CARLA: positive steer turns right, yaw falls
+
+
+def test_pixel_reward_pays_for_the_lane_centre_and_ends_on_departure(pixel_task):
+    cfg = pixel_task.config
+    pixel_task.reset(0, route=STRAIGHT_ROUTES[0])
+    for _ in range(100):
+        centred = pixel_task.step(6)
+    assert abs(centred.info["d"]) < 0.3
+    assert centred.reward_terms["lane"] > 0.8 * cfg.lane_reward
+    assert centred.reward_terms["speed"] > 0.8 * cfg.speed_reward
+    for _ in range(100):  # hard left until it leaves its lane (about 1.5 s)
+        result = pixel_task.step(0)
+        if result.terminated:
+            break
+    assert result.info["reason"] in (OFF_ROAD, COLLISION)
+    assert abs(result.info["d"]) > cfg.departure_distance or result.info["reason"] == COLLISION
+    assert result.reward < -50
+    # Over the curb on the right is a departure too.
+    pixel_task.reset(0, route=STRAIGHT_ROUTES[0])
+    for _ in range(100):
+        centred = pixel_task.step(6)
+    for _ in range(100):
+        result = pixel_task.step(12)
+        if result.terminated:
+            break
+    assert result.info["reason"] in (OFF_ROAD, COLLISION) and result.reward < -50
+
+
+def test_ray_observation_matches_its_spec_and_sees_a_cone_ahead(ray_task):
+    env = make_env("rays", RayConfig(parked_cars=0, cones=0), num_worlds=1, seed=0)
+    try:
+        td = env.reset()
+        assert td[RAYS].dtype == torch.float32 and td[RAYS].shape == (1, 5)
+        assert env.observation_spec[RAYS].is_in(td[RAYS])
+    finally:
+        env.close()
+    task = ray_task
+    task.reset(3)
+    world = task.world
+    x, y, yaw = world.car.pose(world.data)
+    ahead = np.array([x, y]) + 8.0 * np.array([np.cos(yaw), np.sin(yaw)])
+    world.set_cone_positions(np.array([ahead, [500.0, 500.0]]), active=np.array([True, False]))
+    world.set_mocap_poses(np.zeros((2, 3)), active=np.zeros(2, bool))
+    import mujoco
+
+    mujoco.mj_forward(world.model, world.data)
+    rays = task.rig.rays()
+    # The beam starts at the front bumper; the cone's surface is 8 m from the car's centre minus ~0.1 m.
+    assert rays[0] == pytest.approx(8.0 - world.ego_front - 0.1, abs=0.15)
+
+
+def test_ray_actions_turn_the_heading_command_and_a_hit_ends_the_episode(ray_task):
+    task = ray_task
+    task.reset(5)
+    world = task.world
+    world.set_cone_positions(np.full((2, 2), 500.0), active=np.zeros(2, bool))
+    world.set_mocap_poses(np.zeros((2, 3)), active=np.zeros(2, bool))
+    yaw = world.car.pose(world.data)[2]
+    result = task.step(LEFT)
+    task.step(KEEP)
+    task.step(KEEP)  # 1.2 s: the car has settled on the command (19 degrees measured at 3 m/s)
+    assert world.car.pose(world.data)[2] - yaw == pytest.approx(np.radians(20), abs=np.radians(3))  # + = left
+    yaw = world.car.pose(world.data)[2]
+    for action in (RIGHT, KEEP, KEEP):
+        task.step(action)
+    assert world.car.pose(world.data)[2] - yaw == pytest.approx(-np.radians(20), abs=np.radians(3))
+    # Rewards: +0.1 closer, -0.05 farther, as seed 001.
+    assert result.reward_terms["progress"] in (task.config.closer_reward, task.config.farther_reward)
+    # Drive straight at a cone: the episode ends in a hit with seed 001's -5.
+    x, y, yaw = world.car.pose(world.data)
+    world.set_cone_positions(np.array([[x + 6 * np.cos(yaw), y + 6 * np.sin(yaw)], [500, 500]]),
+                             active=np.array([True, False]))
+    for _ in range(10):
+        result = task.step(KEEP)
+        if result.terminated:
+            break
+    assert result.info["reason"] == COLLISION
+    assert result.reward_terms["hit"] == task.config.hit_reward
+
+
+def test_the_ray_car_reaches_a_near_destination_and_is_paid_for_it():
+    task = make_task("rays", RayConfig(parked_cars=0, cones=0, goal=(1, 0)))
+    try:
+        task.reset(0)  # heading east along the south street, the goal 50-60 m ahead
+        for _ in range(100):
+            # Turn the heading command onto the bearing: a perfect policy on an empty street.
+            bearing = task._observe()[3]
+            result = task.step(LEFT if bearing > 0.05 else RIGHT if bearing < -0.05 else KEEP)
+            if result.terminated or result.truncated:
+                break
+        assert result.info["reason"] == COMPLETED
+        assert result.info["distance"] <= task.config.goal_radius
+        assert result.reward_terms["goal"] == task.config.goal_reward
+    finally:
+        task.close()
+
+
+def test_bad_task_settings_name_the_field():
+    with pytest.raises(ValueError, match="PixelConfig.steering_bins"):
+        make_task("pixels", PixelConfig(steering_bins=1))
+    with pytest.raises(ValueError, match="RayConfig.goal"):
+        make_task("rays", RayConfig(goal=(5, 5)))
+    with pytest.raises(ValueError, match="pixel action"):
+        task = make_task("pixels", replace(PixelConfig(), traffic=0))
+        try:
+            task.reset(0)
+            task.step(13)
+        finally:
+            task.close()
