@@ -47,39 +47,56 @@ def film_highway(config: RolloutConfig, policy: HighwayPolicy, safety: SafetyLay
     config = replace(config, fps=min(config.fps, rate))
     config.validate()
     env = make_env(policy.task, task_config, num_worlds=1, seed=config.seed)
+    filmer = Filmer(env.tasks[0].world, config)
+    lines = []
+
+    def decided(td, task):
+        text = _status(td, task)
+        lines.append(text.splitlines()[1])
+        return lambda: filmer.frame(text)
+
+    try:
+        result = _film(config, env, policy.actor_for(env, safety), filmer.size, decided, progress)
+    finally:
+        filmer.close()
+        env.close()
+    return {**result, "lines": lines}
+
+
+def _film(config: RolloutConfig, env, actor, size: tuple[int, int], decided, progress: bool) -> dict:
+    """Run ``actor`` greedily in ``env`` (one world) and film it: after each decision,
+    ``decided(td, task)`` gives the function that draws a frame while the decision is carried
+    out; a frame is taken after each control period, at most ``config.fps`` a second."""
     task = env.tasks[0]
-    filmer = Filmer(task.world, config)
-    actor = policy.actor_for(env, safety)
     total = int(round(config.seconds * config.fps))
-    state = {"text": "", "next_frame": 0.0}
-    lines, reason, decisions = [], RUNNING, 0
+    state = {"draw": None, "next_frame": 0.0}
+    reason, decisions = RUNNING, 0
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC), \
-            VideoWriter(config.out, config.fps, filmer.size) as video, \
+            VideoWriter(config.out, config.fps, size) as video, \
             tqdm(total=total, desc="rendering", unit="frame", disable=not progress) as bar:
 
         def take_frame(task) -> None:
             if video.frames_written < total and task.world.time + 1e-9 >= state["next_frame"]:
-                video.write(filmer.frame(state["text"]))
+                video.write(state["draw"]())
                 state["next_frame"] += 1.0 / config.fps
                 bar.update(1)
 
         task.on_control_step = take_frame
-        td = env.reset()
-        while video.frames_written < total:
-            td = actor(td)
-            state["text"] = _status(td, task)
-            lines.append(state["text"].splitlines()[1])
-            td = env.step(td)
-            decisions += 1
-            reason = int(td.get(("next", "info", "reason"))[0])
-            if reason != RUNNING:
-                break
-            td = td.get("next")
-    task.on_control_step = None
-    filmer.close()
-    env.close()
+        try:
+            td = env.reset()
+            while video.frames_written < total:
+                td = actor(td)
+                state["draw"] = decided(td, task)
+                td = env.step(td)
+                decisions += 1
+                reason = int(td.get(("next", "info", "reason"))[0])
+                if reason != RUNNING:
+                    break
+                td = td.get("next")
+        finally:
+            task.on_control_step = None
     return {"video": str(video.path), "frames": video.frames_written, "decisions": decisions,
-            "ended": REASONS[reason] if reason != RUNNING else "filmed to the end", "lines": lines}
+            "ended": REASONS[reason] if reason != RUNNING else "filmed to the end"}
 
 
 def _status(td, task) -> str:
@@ -115,46 +132,18 @@ def film_sensor_policy(config: RolloutConfig, policy: SensorPolicy, progress: bo
         task_config = replace(policy.config, max_decisions=decisions, scenery_seed=config.seed)
     config.validate()
     env = make_env(policy.task, task_config, num_worlds=1, seed=config.seed)
-    task = env.tasks[0]
-    camera = CameraView(task.world.model, config.width, config.height, CHASE_CAMERA, config.shadows)
+    camera = CameraView(env.tasks[0].world.model, config.width, config.height, CHASE_CAMERA, config.shadows)
+
+    def decided(td, task):
+        text, panel = _sensor_status(td, task, config.height)
+        return lambda: np.hstack([overlay(camera.render(task.world.data), text), panel])
+
     try:
-        return _film_sensor_loop(config, env, policy.actor_for(env), camera, progress)
+        return _film(config, env, policy.actor_for(env), (config.width + config.height, config.height), decided,
+                     progress)
     finally:
-        task.on_control_step = None
         camera.close()
         env.close()
-
-
-def _film_sensor_loop(config: RolloutConfig, env, actor, camera: CameraView, progress: bool) -> dict:
-    task = env.tasks[0]
-    size = (config.width + config.height, config.height)
-    total = int(round(config.seconds * config.fps))
-    state = {"text": "", "panel": None, "next_frame": 0.0}
-    reason, decisions = RUNNING, 0
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC), \
-            VideoWriter(config.out, config.fps, size) as video, \
-            tqdm(total=total, desc="rendering", unit="frame", disable=not progress) as bar:
-
-        def take_frame(task) -> None:
-            if video.frames_written < total and task.world.time + 1e-9 >= state["next_frame"]:
-                chase = overlay(camera.render(task.world.data), state["text"])
-                video.write(np.hstack([chase, state["panel"]]))
-                state["next_frame"] += 1.0 / config.fps
-                bar.update(1)
-
-        td = env.reset()
-        task.on_control_step = take_frame  # a frame per control period, within a decision
-        while video.frames_written < total:
-            td = actor(td)
-            state["text"], state["panel"] = _sensor_status(td, task, config.height)
-            td = env.step(td)
-            decisions += 1
-            reason = int(td.get(("next", "info", "reason"))[0])
-            if reason != RUNNING:
-                break
-            td = td.get("next")
-    return {"video": str(video.path), "frames": video.frames_written, "decisions": decisions,
-            "ended": REASONS[reason] if reason != RUNNING else "filmed to the end"}
 
 
 def _sensor_status(td, task, side: int) -> tuple[str, np.ndarray]:

@@ -2,6 +2,7 @@
 
 from dataclasses import replace
 
+import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
@@ -133,3 +134,18 @@ def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo):
     else:
         td = actor(TensorDict({policy.observation_key: torch.rand(4, 5) * 20}, [4]))
     assert td["action"].max() < policy.num_actions
+
+
+def test_the_pixel_film_shows_the_network_input_beside_the_chase_view(tmp_path):
+    from agents.film import film_sensor_policy
+    from agents.sensor_eval import SensorPolicy
+    from mjdrive.rollout import RolloutConfig
+    from mjdrive.video import read_video
+
+    pixel_policy_file().save(tmp_path / "pixels.pt")
+    config = RolloutConfig(route=3, seconds=1.0, out=str(tmp_path / "film.mp4"), width=320, height=180, traffic=0)
+    result = film_sensor_policy(config, SensorPolicy.load("pixels", tmp_path / "pixels.pt"), progress=False)
+    video = read_video(result["video"])
+    assert video.shape == (20, 180, 320 + 180, 3) and result["decisions"] == 20
+    panel = video[10, 40:, 320:].astype(int)  # below the title: the grayscale frame the network read
+    assert np.abs(panel[..., 0] - panel[..., 1]).mean() < 6 and panel.std() > 20
