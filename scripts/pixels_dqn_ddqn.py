@@ -9,7 +9,7 @@ traffic) and prints collision rate, lane departures, mean lane deviation,
 episode length and return as mean ± spread over seeds, the training time of
 each run, and the greedy inference latency per frame on one thread. Rerun with:
 
-    python scripts/pixels_dqn_ddqn.py [--seeds 0 1 2] [--episodes 30] [--jobs 2]
+    python scripts/pixels_dqn_ddqn.py [--seeds 0 1 2] [--episodes 20] [--jobs 2] [--policy last|best]
 
 Training and evaluation run in ``--jobs`` processes at once (one core each).
 """
@@ -47,12 +47,14 @@ def train(algo: str, seed: int) -> None:
     train_run("pixels", algo, seed, run_dir(algo, seed))
 
 
-def evaluate(algo: str, seed: int, episodes: int) -> dict:
-    """The final policy's row over ``episodes`` evaluation episodes; cached in the run directory."""
-    cache = run_dir(algo, seed) / f"eval_{episodes}.json"
+def evaluate(algo: str, seed: int, episodes: int, which: str = "last") -> dict:
+    """The row of the run's final policy (``which='last'``: policy.pt) or of its best evaluation
+    during training (``'best'``: best.pt) over ``episodes`` episodes; cached in the run directory."""
+    name = {"last": "policy", "best": "best"}[which]
+    cache = run_dir(algo, seed) / (f"eval_{episodes}.json" if which == "last" else f"eval_best_{episodes}.json")
     if cache.exists():
         return json.loads(cache.read_text())
-    policy = SensorPolicy.load("pixels", run_dir(algo, seed) / "policy.pt")
+    policy = SensorPolicy.load("pixels", run_dir(algo, seed) / f"{name}.pt")
     row = SensorRow.of("pixels", f"{algo} seed {seed}", run_policy(policy, episodes, EVAL_SEED, progress=False))
     write_text_atomically(cache, json.dumps(asdict(row)))
     return asdict(row)
@@ -71,8 +73,10 @@ def training_seconds(algo: str, seed: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--episodes", type=int, default=30)
+    parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--policy", choices=("last", "best"), default="last",
+                        help="each run's final policy, or the one of its best evaluation in training")
     parser.add_argument("--plots", default="docs/images/results", help="folder for the PNG plots")
     args = parser.parse_args()
     RUNS.mkdir(exist_ok=True)
@@ -81,10 +85,11 @@ def main() -> None:
         list(pool.map(lambda job: train(*job), jobs))
     # Evaluations run in worker processes: in threads they would share one interpreter lock.
     with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        scores = dict(zip(jobs, pool.map(evaluate, *zip(*jobs), [args.episodes] * len(jobs))))
+        scores = dict(zip(jobs, pool.map(evaluate, *zip(*jobs), [args.episodes] * len(jobs),
+                                         [args.policy] * len(jobs))))
         baseline = pool.submit(random_row, args.episodes).result()
-    print(f"{args.episodes} evaluation episodes per policy, the same for all; mean ± spread over "
-          f"{len(args.seeds)} seeds")
+    print(f"{args.policy} policies; {args.episodes} evaluation episodes per policy, the same for all; "
+          f"mean ± spread over {len(args.seeds)} seeds")
     print("| algorithm | " + " | ".join(name.replace("_", " ") for name, _, _ in MEASURES) + " |")
     print("|---|" + "---|" * len(MEASURES))
     for algo in ("dqn", "ddqn"):

@@ -91,8 +91,9 @@ def test_short_ray_run_reaches_the_destination_more_often_than_random(tmp_path):
     from agents.sensor_eval import SensorPolicy, SensorRow, run_policy
 
     # Seed 001's agent (softmax sampling, 30 units) on a near destination: 50-60 m east of the start,
-    # past cones and parked cars. At 6000 decisions it reached it in 8 of 10 episodes, random in none.
-    overrides = {"run.frames": "6000", "run.eval_interval": "100000", "run.checkpoint_interval": "100000",
+    # past cones and parked cars. At 3000 decisions it reached it in 10 of 10 episodes (at 6000, in 8),
+    # random in none.
+    overrides = {"run.frames": "3000", "run.eval_interval": "100000", "run.checkpoint_interval": "100000",
                  "task.goal": "[1, 0]", "task.start": "corner", "task.parked_cars": "2", "task.cones": "4"}
     train("rays", "dqn", 0, tmp_path / "run", overrides, progress=False)
     trained = SensorPolicy.load("rays", tmp_path / "run" / "policy.pt")
