@@ -8,7 +8,8 @@ from torchrl.modules import QValueActor
 
 from agents.checkpoints import CheckpointError, PolicyFile, load_policy_file
 from agents.networks import build_q_network
-from mjdrive.tasks.base import ImageSpec, ObservationSpec
+from mjdrive.tasks import TASKS
+from mjdrive.tasks.base import ImageSpec, ObservationSpec, policy_keys
 
 # The observation each task's policy reads, in the order its network expects; None: the names
 # follow the task config the policy was trained with (the highway tasks' tables).
@@ -48,12 +49,10 @@ def load_actor(path: str | Path, task: str,
                               observation_names=observation_names, num_actions=NUM_ACTIONS.get(task))
     if task == "pixels":
         _check_pixels(policy, path)
-    expected_keys = ["pixels", "pixels_speed"] if task == "pixels" else [key]
+    expected_keys = list(policy_keys(TASKS[task][0]))
     if policy.input_keys != expected_keys:
         raise CheckpointError(f"{path}: input_keys {policy.input_keys}, expected {expected_keys}")
     if names is None:
-        from mjdrive.tasks import TASKS
-
         names = list(TASKS[task][0].policy_spec(task_config_of(policy)).names)
         if policy.observation_names != names:
             raise CheckpointError(f"{path}: observation_names {policy.observation_names} do not match its "

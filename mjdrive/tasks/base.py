@@ -90,6 +90,19 @@ def observation_vector(spec: ObservationSpec, values: dict[str, float]) -> np.nd
     return np.clip(vector, spec.low, spec.high).astype(np.float32)
 
 
+def start_on_route(world, rng: np.random.Generator, routes, random_start: bool, max_speed: float,
+                   route: int | None = None) -> tuple[float, float]:
+    """Reset ``world`` onto ``route`` (default: drawn from ``routes``): at its start from rest, or
+    with ``random_start`` anywhere along its first 70 % at up to ``max_speed`` (m/s); traffic is
+    seeded from ``rng``. Returns the start's arc length s (m) and speed (m/s)."""
+    route = int(rng.choice(routes)) if route is None else route
+    length = world.network.route(route).length
+    s = rng.uniform(0.0, 0.7 * length) if random_start else 0.0
+    speed = rng.uniform(0.0, max_speed) if random_start else 0.0
+    world.reset(route, s=s, speed=speed, seed=int(rng.integers(2**31)))
+    return s, speed
+
+
 def policy_keys(task) -> tuple[str, ...]:
     """The observation entries ``task``'s policy reads, its ``observation_key`` first."""
     return tuple(getattr(task, "policy_keys", (task.observation_key,)))

@@ -53,6 +53,7 @@ from mjdrive.tasks.base import (
     ObservationSpec,
     StepResult,
     observation_vector,
+    start_on_route,
 )
 from mjdrive.tasks.braking import OBSERVATION_KEY as BRAKING_KEY
 from mjdrive.tasks.braking import braking_observation_spec
@@ -142,12 +143,7 @@ class DrivingTask:
     def reset(self, seed: int, route: int | None = None) -> dict[str, np.ndarray]:
         """Start an episode from ``seed`` on ``route`` (default: drawn from ``config.routes``)."""
         cfg, world = self.config, self.world
-        rng = np.random.default_rng(seed)
-        route = int(rng.choice(cfg.routes)) if route is None else route
-        length = world.network.route(route).length
-        s = rng.uniform(0.0, 0.7 * length) if cfg.random_start else 0.0
-        speed = rng.uniform(0.0, cfg.actions.speed_limit) if cfg.random_start else 0.0
-        world.reset(route, s=s, speed=speed, seed=int(rng.integers(2**31)))
+        start_on_route(world, np.random.default_rng(seed), cfg.routes, cfg.random_start, cfg.actions.speed_limit, route)
         self._guide = PurePursuit(world.route, world.car.params, cfg.guide)
         self._steps_left = int(round(cfg.max_seconds / world.control_period))
         return self._observe(collided=False)[0]

@@ -28,7 +28,6 @@ import numpy as np
 
 from mjdrive.checks import check_range
 from mjdrive.controllers import FollowerConfig, SpeedPID
-from mjdrive.roads import wrap_angle
 from mjdrive.roads.town import STRAIGHT_ROUTES
 from mjdrive.scene import SceneConfig
 from mjdrive.sensors import SensorConfig, SensorRig
@@ -42,6 +41,7 @@ from mjdrive.tasks.base import (
     ObservationSpec,
     StepResult,
     observation_vector,
+    start_on_route,
 )
 from mjdrive.traffic import TownTrafficConfig
 from mjdrive.traffic.idm import IDMConfig, idm_acceleration
@@ -141,11 +141,7 @@ class PixelTask:
         """Start an episode from ``seed`` on ``route`` (default: drawn from ``config.routes``)."""
         cfg, world = self.config, self.world
         rng = np.random.default_rng(seed)
-        route = int(rng.choice(cfg.routes)) if route is None else route
-        length = world.network.route(route).length
-        s = rng.uniform(0.0, 0.7 * length) if cfg.random_start else 0.0
-        speed = rng.uniform(0.0, cfg.target_speed) if cfg.random_start else 0.0
-        world.reset(route, s=s, speed=speed, seed=int(rng.integers(2**31)))
+        s, speed = start_on_route(world, rng, cfg.routes, cfg.random_start, cfg.target_speed, route)
         if cfg.random_start:  # off the centre line, so the policy meets corrections from the start
             x, y, yaw = world.route.start_pose(s)
             offset = rng.uniform(-cfg.start_offset, cfg.start_offset)
@@ -194,8 +190,7 @@ class PixelTask:
             reason = RUNNING
         truncated = reason == RUNNING and self._steps_left <= 0
         x, y, yaw = world.car.pose(world.data)
-        phi = float(wrap_angle(yaw - world.route.path.heading(state.s)[0]))
-        info = {"reason": TIME_LIMIT if truncated else reason, "speed": speed, "d": d, "phi": phi,
+        info = {"reason": TIME_LIMIT if truncated else reason, "speed": speed, "d": d, "phi": float(state.phi[0]),
                 "s": float(state.s[0]), "x": float(x), "y": float(y), "steer": float(self.steers[action])}
         return StepResult(self.observe(), float(sum(terms.values())), reason != RUNNING, truncated,
                           terms, info)

@@ -128,6 +128,7 @@ class RayTask:
         self.steps_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
         self.goal = np.array(cfg.goal, dtype=float) * TownConfig().pitch  # nodes sit at (i, j) x pitch
         self._streets = [lane for lane in world.network.lanes if lane.name.startswith("street")]
+        self._corner_lane = next(lane for lane in self._streets if lane.name == _CORNER_LANE)
         self._heading_command = 0.0
         self._distance = 0.0
         self._decisions_left = 0
@@ -147,7 +148,7 @@ class RayTask:
         rng = np.random.default_rng(seed)
         world.reset(0)
         if cfg.start == "corner":
-            lane = next(lane for lane in world.network.lanes if lane.name == _CORNER_LANE)
+            lane = self._corner_lane
             s = rng.uniform(0.0, 10.0)
         else:
             lane = self._streets[rng.integers(len(self._streets))]
