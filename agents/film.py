@@ -1,17 +1,20 @@
-"""Filming trained policies that the supervisor does not drive: highway, pixels and rays.
+"""Filming any trained policy: one loop for every task.
 
-The highway task decides once a second and its controllers act ten times a
-second; the film takes a frame after control periods (``fps`` at most the
-control rate), each with the decision that is being carried out, the
-policy's Q-values, and whether the safety layer overruled it.
+:func:`film` runs a policy greedily in one world of its task and takes a frame
+after control periods (through the task's ``on_control_step`` hook), at most
+``fps`` a second: the chase view (with ``--sensors``, the sensor tiles beside
+it), the task's overlay lines (time, speed, the decision being carried out,
+the Q-values) and, for the pixel and ray policies, what the network reads
+beside it (the grayscale frame, or a sketch of the beams and the bearing).
 
-The pixel and ray films put what the network reads beside the chase view:
-the 128 x 128 grayscale frame, or a sketch of the three beams and the
-bearing to the destination.
+Each task says, in its record (:mod:`agents.registry`), how its config is set
+for a film (``film_task``) and what its overlay shows (``film_overlay``);
+the helpers for the seed tasks are here.
 """
 
 from __future__ import annotations
 
+from contextlib import ExitStack
 from dataclasses import replace
 
 import numpy as np
@@ -19,149 +22,187 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
-from agents.highway_eval import HighwayPolicy
-from agents.safety import SafetyLayerConfig
-from agents.sensor_eval import SensorPolicy
+from agents.learner.policies import Policy
+from agents.rules.supervisor import ACTORS
 from mjdrive.envs import make_env
-from mjdrive.render import CameraView
 from mjdrive.roads.town import STRAIGHT_ROUTES
-from mjdrive.rollout import Filmer, RolloutConfig, overlay
-from mjdrive.scene import CHASE_CAMERA
-from mjdrive.tasks import META_ACTIONS, RAY_ACTIONS
+from mjdrive.rollout import Filmer, RolloutConfig
+from mjdrive.tasks import META_ACTIONS, RAY_ACTIONS, TABLE_I
 from mjdrive.tasks.base import REASONS, RUNNING
 from mjdrive.video import VideoWriter
 from mjdrive.visualize import image_panel, rays_panel
 
 
-def film_highway(config: RolloutConfig, policy: HighwayPolicy, safety: SafetyLayerConfig | None = None,
-                 progress: bool = True) -> dict:
-    """Film ``policy`` for ``config.seconds`` (traffic count ``config.traffic`` on seed 002's
-    highway). Returns the video path, frames, decisions, how it ended and the overlay lines."""
-    if config.scene != "highway":
-        raise ValueError("the highway policies drive the highway: use --scene highway")
-    # The task's own time limit lies past the filmed seconds, so the film ends the run, not a truncation.
-    task_config = replace(policy.config, seconds=config.seconds + 1.0, scenery_seed=config.seed)
-    if policy.task == "highway":
-        task_config = replace(task_config, vehicles=(config.traffic,))
-    rate = 1.0 / task_config.control_period
-    config = replace(config, fps=min(config.fps, rate))
+def film(record, config: RolloutConfig, policy: Policy, progress: bool = True) -> dict:
+    """Film ``policy`` in its task for ``config.seconds``. Returns the video path, frames, decisions,
+    how it ended and each frame's overlay text (``overlays``)."""
     config.validate()
+    task_config, config = record.film_task(policy.config, config)
     env = make_env(policy.task, task_config, num_worlds=1, seed=config.seed)
-    filmer = Filmer(env.tasks[0].world, config)
-    lines = []
-
-    def decided(td, task):
-        text = _status(td, task)
-        lines.append(text.splitlines()[1])
-        return lambda: filmer.frame(text)
-
-    try:
-        result = _film(config, env, policy.actor_for(env, safety), filmer.size, decided, progress)
-    finally:
-        filmer.close()
-        env.close()
-    return {**result, "lines": lines}
-
-
-def _film(config: RolloutConfig, env, actor, size: tuple[int, int], decided, progress: bool) -> dict:
-    """Run ``actor`` greedily in ``env`` (one world) and film it: after each decision,
-    ``decided(td, task)`` gives the function that draws a frame while the decision is carried
-    out; a frame is taken after each control period, at most ``config.fps`` a second."""
-    task = env.tasks[0]
+    if record.routes:
+        env.use_routes([config.route])
     total = int(round(config.seconds * config.fps))
-    state = {"draw": None, "next_frame": 0.0}
+    state = {"td": None, "next_frame": 0.0, "filmer": None, "video": None, "bar": None}
+    overlays: list[str] = []
     reason, decisions = RUNNING, 0
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC), \
-            VideoWriter(config.out, config.fps, size) as video, \
-            tqdm(total=total, desc="rendering", unit="frame", disable=not progress) as bar:
+
+    with ExitStack() as stack, torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        stack.callback(env.close)
 
         def take_frame(task) -> None:
-            if video.frames_written < total and task.world.time + 1e-9 >= state["next_frame"]:
-                video.write(state["draw"]())
-                state["next_frame"] += 1.0 / config.fps
-                bar.update(1)
+            if frames_written() >= total or task.world.time + 1e-9 < state["next_frame"]:
+                return
+            if state["filmer"] is None:  # the first frame: the world is at hand
+                state["filmer"] = Filmer(task.world, config)
+                stack.callback(state["filmer"].close)
+            text, panel = record.film_overlay(state["td"], task, config.height)
+            frame = state["filmer"].frame(text)
+            if panel is not None:
+                frame = np.hstack([frame, panel])
+            if state["video"] is None:  # the frame's size is known now
+                state["video"] = stack.enter_context(VideoWriter(config.out, config.fps, frame.shape[1::-1]))
+                state["bar"] = stack.enter_context(tqdm(total=total, desc="rendering", unit="frame",
+                                                        disable=not progress))
+            state["video"].write(frame)
+            overlays.append(text)
+            state["next_frame"] += 1.0 / config.fps
+            state["bar"].update(1)
 
-        task.on_control_step = take_frame
-        try:
-            td = env.reset()
-            while video.frames_written < total:
-                td = actor(td)
-                state["draw"] = decided(td, task)
-                td = env.step(td)
-                decisions += 1
-                reason = int(td.get(("next", "info", "reason"))[0])
-                if reason != RUNNING:
-                    break
-                td = td.get("next")
-        finally:
-            task.on_control_step = None
-    return {"video": str(video.path), "frames": video.frames_written, "decisions": decisions,
-            "ended": REASONS[reason] if reason != RUNNING else "filmed to the end"}
+        def frames_written() -> int:
+            return 0 if state["video"] is None else state["video"].frames_written
+
+        env.set_control_step_hook(take_frame)
+        actor = policy.actor_for(env)
+        td = env.reset()
+        while frames_written() < total:
+            td = actor(td)
+            state["td"] = td
+            td = env.step(td)
+            decisions += 1
+            reason = int(td.get(("next", "info", "reason"))[0])
+            if reason != RUNNING:
+                break
+            td = td.get("next")
+        video = state["video"]
+    return {"video": str(video.path) if video else config.out, "frames": frames_written(),
+            "decisions": decisions, "ended": REASONS[reason] if reason != RUNNING else "filmed to the end",
+            "overlays": overlays}
 
 
-def _status(td, task) -> str:
-    """Three overlay lines: time, speed and lane; the meta-action; the Q-values."""
+# --- film_task: a task's config for a film of config.seconds ----------------------------------
+
+def as_configured(task_config, config: RolloutConfig):
+    """A task filmed as configured, on the film's scenery seed."""
+    if hasattr(task_config, "scenery_seed"):
+        task_config = replace(task_config, scenery_seed=config.seed)
+    return task_config, config
+
+
+def town_film_task(task_config, config: RolloutConfig):
+    """A town-route task on ``config.route`` from its start among the film's traffic, its time limit
+    past the film's end."""
+    _need_scene(config, "town", "this policy drives the town's routes")
+    return replace(task_config, random_start=False, traffic=config.traffic, pedestrians=config.pedestrians,
+                   max_seconds=config.seconds + 1.0, scenery_seed=config.seed), config
+
+
+def highway_film_task(task_config, config: RolloutConfig):
+    """A highway task for ``config.seconds`` (the highway's traffic count ``config.traffic``), filmed
+    at most at its control rate."""
+    _need_scene(config, "highway", "the highway policies drive the highway")
+    task_config = replace(task_config, seconds=config.seconds + 1.0, scenery_seed=config.seed)
+    if hasattr(task_config, "vehicles"):
+        task_config = replace(task_config, vehicles=(config.traffic,))
+    return task_config, replace(config, fps=min(config.fps, 1.0 / task_config.control_period))
+
+
+def pixels_film_task(task_config, config: RolloutConfig):
+    """The pixel policy on ``config.route`` (a straight route) from its start, among ``config.traffic`` cars."""
+    _need_scene(config, "town", "the pixel policy drives the town")
+    if config.route not in STRAIGHT_ROUTES:
+        raise ValueError(f"the pixel policy drives the straight routes {STRAIGHT_ROUTES}, got --route {config.route}")
+    steps = int(round(config.seconds / (task_config.control_period * task_config.action_repeat))) + 1
+    return replace(task_config, routes=(config.route,), random_start=False, max_steps=steps,
+                   traffic=config.traffic, scenery_seed=config.seed), config
+
+
+def rays_film_task(task_config, config: RolloutConfig):
+    """The ray policy from the town's corner, for ``config.seconds``."""
+    _need_scene(config, "town", "the ray policy drives the town")
+    decisions = int(round(config.seconds / task_config.decision_period)) + 1
+    return replace(task_config, max_decisions=decisions, scenery_seed=config.seed), config
+
+
+def _need_scene(config: RolloutConfig, scene: str, why: str) -> None:
+    if config.scene != scene:
+        raise ValueError(f"{why}: use --scene {scene}")
+
+
+# --- film_overlay: (text lines, side panel or None) from the decision's td and the task now ----
+
+def generic_overlay(td, task, side: int):
+    """Time and speed; the action; its Q-values (or 'random policy')."""
     action = int(td.get("action")[0])
-    overruled = "safety_intervened" in td.keys() and bool(td.get("safety_intervened")[0])
-    world, ego = task.world, task.ego
-    head = (f"t {world.time:4.1f} s  v {3.6 * float(ego.speed[0]):5.1f} km/h  "
-            f"target {3.6 * task.driver.target_speed:3.0f} km/h  lane {int(ego.lane[0])}")
-    chosen = f"action: {META_ACTIONS[action]}" + ("  (safety layer: slower)" if overruled else "")
+    return "\n".join([_head(task), f"action {action} of {task.num_actions}", _q_values(td)]), None
+
+
+def supervisor_overlay(td, task, side: int):
+    """Time, speed and who acted; d_obs and the braking Q-values; the driving Q-values."""
+    world = task.world
+    brake_q = td.get("braking_action_value")[0].tolist()
+    drive_q = td.get("driving_action_value")[0].tolist()
+    d_obs = float(td.get("braking_observation")[0, 0])
+    action = int(td.get("action")[0])
+    acting = ACTORS[int(td.get("acting")[0])]
+    red_light = world.traffic is not None and abs(world.traffic.ego_stop_line() - d_obs) < 0.05
+    return "\n".join([
+        f"{_head(task)}  {acting}: {TABLE_I[action][0]}",
+        (f"d_obs {d_obs:4.1f} m{' (red light)' if red_light else ''}  "
+         f"braking Q: brake {brake_q[0]:.2f} drive {brake_q[1]:.2f}"),
+        "driving Q: " + " ".join(f"{q:.2f}" for q in drive_q),
+    ]), None
+
+
+def meta_action_overlay(td, task, side: int):
+    """Time, speed, target speed and lane; the meta-action (and whether seed 004's layer overruled
+    it); the Q-values."""
+    action = int(td.get("action")[0])
+    overruled = "avoidance_intervened" in td.keys() and bool(td.get("avoidance_intervened")[0])
+    head = f"{_head(task)}  target {3.6 * task.driver.target_speed:3.0f} km/h  lane {int(task.ego.lane[0])}"
+    chosen = f"action: {META_ACTIONS[action]}" + ("  (avoidance layer: slower)" if overruled else "")
     if "action_value" not in td.keys():
-        return "\n".join([head, chosen, "random policy"])
+        return "\n".join([head, chosen, "random policy"]), None
     q = td.get("action_value")[0].tolist()
     values = "Q: " + "  ".join(f"{name.split()[-1]} {v:.2f}" for name, v in zip(META_ACTIONS, q))
-    return "\n".join([head, chosen, values])
+    return "\n".join([head, chosen, values]), None
 
 
-def film_sensor_policy(config: RolloutConfig, policy: SensorPolicy, progress: bool = True) -> dict:
-    """Film a pixel or ray policy for ``config.seconds``, the network's input beside the chase
-    view. Pixels drive ``config.route`` (a straight route, 3-6) among ``config.traffic`` cars;
-    rays start at the town's corner. Returns the video path, frames, decisions and how it ended."""
-    if config.scene != "town":
-        raise ValueError(f"the {policy.task} policy drives the town: use --scene town")
-    if policy.task == "pixels":
-        if config.route not in STRAIGHT_ROUTES:
-            raise ValueError(f"the pixel policy drives the straight routes {STRAIGHT_ROUTES}, "
-                             f"got --route {config.route}")
-        steps = int(round(config.seconds / (policy.config.control_period * policy.config.action_repeat))) + 1
-        task_config = replace(policy.config, routes=(config.route,), random_start=False, max_steps=steps,
-                              traffic=config.traffic, scenery_seed=config.seed)
-    else:
-        decisions = int(round(config.seconds / policy.config.decision_period)) + 1
-        task_config = replace(policy.config, max_decisions=decisions, scenery_seed=config.seed)
-    config.validate()
-    env = make_env(policy.task, task_config, num_worlds=1, seed=config.seed)
-    camera = CameraView(env.tasks[0].world.model, config.width, config.height, CHASE_CAMERA, config.shadows)
-
-    def decided(td, task):
-        text, panel = _sensor_status(td, task, config.height)
-        return lambda: np.hstack([overlay(camera.render(task.world.data), text), panel])
-
-    try:
-        return _film(config, env, policy.actor_for(env), (config.width + config.height, config.height), decided,
-                     progress)
-    finally:
-        camera.close()
-        env.close()
-
-
-def _sensor_status(td, task, side: int) -> tuple[str, np.ndarray]:
-    """The overlay lines (time, speed, action, Q-values) and the network-input panel."""
+def pixels_overlay(td, task, side: int):
+    """The steering bin and the Q-values, beside the network's grayscale input."""
     action = int(td.get("action")[0])
+    chosen = f"steer {task.steers[action]:+.3f} (bin {action} of {task.num_actions})"
+    panel = image_panel(td.get("pixels")[0, 0].numpy(), side)
+    return "\n".join([_head(task), chosen, _q_values(td)]), panel
+
+
+def rays_overlay(td, task, side: int):
+    """The heading change and the Q-values, beside a sketch of the beams and the bearing."""
+    action = int(td.get("action")[0])
+    observation = td.get("rays_observation")[0].numpy()
+    panel = rays_panel(observation[:3], task.rig.config.ray_angles, task.config.ray_range,
+                       float(observation[3]), float(observation[4]), side)
+    return "\n".join([_head(task), f"action: {RAY_ACTIONS[action]}", _q_values(td)]), panel
+
+
+def _head(task) -> str:
     world = task.world
-    head = f"t {world.time:4.1f} s  v {3.6 * world.car.speed(world.data):5.1f} km/h"
-    if task.observation_key == "pixels":
-        chosen = f"steer {task.steers[action]:+.3f} (bin {action} of {task.num_actions})"
-        panel = image_panel(td.get("pixels")[0, 0].numpy(), side)
-    else:
-        chosen = f"action: {RAY_ACTIONS[action]}"
-        observation = td.get("rays_observation")[0].numpy()
-        panel = rays_panel(observation[:3], task.rig.config.ray_angles, task.config.ray_range,
-                           float(observation[3]), float(observation[4]), side)
+    return f"t {world.time:5.1f} s  v {3.6 * world.car.speed(world.data):5.1f} km/h"
+
+
+def _q_values(td) -> str:
     if "action_value" not in td.keys():
-        return "\n".join([head, chosen, "random policy"]), panel
+        return "random policy"
     q = td.get("action_value")[0]
-    values = f"Q max {float(q.max()):.2f}  min {float(q.min()):.2f}" if len(q) > 5 else \
-        "Q: " + "  ".join(f"{v:.2f}" for v in q.tolist())
-    return "\n".join([head, chosen, values]), panel
+    if len(q) > 5:
+        return f"Q max {float(q.max()):.2f}  min {float(q.min()):.2f}"
+    return "Q: " + "  ".join(f"{v:.2f}" for v in q.tolist())

@@ -10,6 +10,11 @@ Keys: one observation per task key (``braking_observation``,
 images) ...), ``action`` (an index into the task's actions),
 ``reward``, ``done``/``terminated``/``truncated``, and ``info`` (what each
 step did: ``reason``, speed, d, ... as floats) for evaluation.
+
+Beside torchrl's API: :meth:`TaskEnv.use_routes` fixes the town route each
+world resets onto, :meth:`TaskEnv.set_control_step_hook` lets a film or a
+rule see every control period, and :meth:`TaskEnv.call` reads a task's own
+state for a baseline (the driving task's guide).
 """
 
 from __future__ import annotations
@@ -73,6 +78,16 @@ class TaskEnv(EnvBase):
             shape=b,
         )
 
+    def set_control_step_hook(self, hook) -> None:
+        """Call ``hook(task)`` after every control period of every world (films, rules); None removes it."""
+        for task in self.tasks:
+            task.on_control_step = hook
+
+    def call(self, method: str) -> list:
+        """``method()`` of each world's task, in world order: for baselines that act on a task's own
+        state (the driving task's ``guide_action``)."""
+        return [getattr(task, method)() for task in self.tasks]
+
     def use_routes(self, routes: list[int | None]) -> None:
         """Fix the route each world resets onto (driving tasks); None draws from the config."""
         if len(routes) != len(self.tasks):
@@ -91,10 +106,7 @@ class TaskEnv(EnvBase):
             mask = tensordict.get("_reset").reshape(n).numpy()
         for i in np.flatnonzero(mask):
             seed = int(self._rng.integers(2**31))
-            if self._routes[i] is None:
-                observations = self.tasks[i].reset(seed)
-            else:
-                observations = self.tasks[i].reset(seed, route=self._routes[i])
+            observations = self.tasks[i].reset(seed, route=self._routes[i])
             for key, value in observations.items():
                 self._last[key][i] = value
         false = torch.zeros((n, 1), dtype=torch.bool)

@@ -1,7 +1,9 @@
 """A rollout: the ego follows a route with the classical controller, filmed offscreen.
 
-Until trained policies exist this is mjdrive's main job (``mjdrive rollout``).
-Everything the user can get wrong is checked before the first frame renders.
+``mjdrive rollout`` without ``--policy`` runs it; films of trained policies
+(``--policy NAME``) share its :class:`Filmer` and :class:`RolloutConfig` from
+the learning side (``agents.film``). Everything the user can get wrong is
+checked before the first frame renders.
 """
 
 from __future__ import annotations

@@ -76,19 +76,20 @@ def learner_step_seconds(updates: int = 300) -> float:
     from tensordict import TensorDict
     from torchrl.data import Categorical
 
-    from agents.config import train_config
-    from agents.dqn import make_actor, make_loss, make_optimizer
+    from agents.learner.dqn import make_actor, make_loss, make_optimizer
+    from agents.registry import train_config
+    from mjdrive.tasks.highway import OBSERVATION_KEY
 
     config = train_config("highway")
-    spec = HighwayTask(config.task).observation_specs["highway_observation"]
+    spec = HighwayTask.policy_specs(config.task)[OBSERVATION_KEY]  # known without building a world
     action_spec = Categorical(5)
-    actor = make_actor(spec, "highway_observation", action_spec, config.dqn.hidden)
+    actor = make_actor([spec], (OBSERVATION_KEY,), action_spec, config.dqn)
     loss = make_loss(actor, action_spec, config.dqn, "ddqn")
     optimizer = make_optimizer(loss, config.dqn)
     b = 32
     batch = TensorDict({
-        "highway_observation": torch.randn(b, spec.size), "action": torch.randint(0, 5, (b,)),
-        ("next", "highway_observation"): torch.randn(b, spec.size), ("next", "reward"): torch.rand(b, 1),
+        OBSERVATION_KEY: torch.randn(b, spec.size), "action": torch.randint(0, 5, (b,)),
+        ("next", OBSERVATION_KEY): torch.randn(b, spec.size), ("next", "reward"): torch.rand(b, 1),
         ("next", "done"): torch.zeros(b, 1, dtype=torch.bool), ("next", "terminated"): torch.zeros(b, 1, dtype=torch.bool),
     }, [b])
     start = time.process_time()

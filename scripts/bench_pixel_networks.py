@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 import mjdrive  # noqa: F401
-from agents.networks import build_q_network
+from agents.learner.networks import build_q_network
 from mjdrive.tasks import PixelConfig, PixelTask
 from mjdrive.tasks.pixels import OBSERVATION_KEY, SPEED_KEY
 

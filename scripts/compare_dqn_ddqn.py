@@ -25,9 +25,12 @@ from pathlib import Path
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.checkpoints import load_policy_file
-from agents.config import train_config
-from agents.evaluate import evaluate_policy, summarise
+from agents.evaluation.episodes import run_episodes, summarise
+from agents.evaluation.town import drive_routes
+from agents.learner.checkpoints import load_policy_file
+from agents.learner.policies import Policy
+from agents.registry import record, train_config
+from mjdrive.envs import make_env
 
 RUNS = Path("runs")
 
@@ -52,13 +55,17 @@ def train(task: str, algo: str, seed: int) -> None:
 
 
 def evaluate(task: str, algo: str, seed: int, runs: int) -> dict[str, float]:
-    policy = run_dir(task, algo, seed) / "policy.pt"
-    if task == "braking":
-        kind, results, _, _ = evaluate_policy("braking", runs=runs, seed=100, braking_path=policy, progress=False)
+    policy = Policy.load(task, run_dir(task, algo, seed) / "policy.pt")
+    if task == "braking":  # random placements, four worlds at a time
+        env = make_env("braking", policy.config, max(1, min(4, runs)), 100)
+        try:
+            episodes = run_episodes(env, policy.actor_for(env), runs)
+        finally:
+            env.close()
     else:
-        kind, results, _, _ = evaluate_policy("driving", routes=3, runs=runs, seed=100, driving_path=policy,
-                                              traffic=10, pedestrians=0, progress=False)
-    summary = summarise(kind, [e for _, episodes in results for e in episodes])
+        results = drive_routes(policy, routes=3, runs=runs, seed=100, traffic=10, pedestrians=0, progress=False)
+        episodes = [e for _, route_episodes in results for e in route_episodes]
+    summary = summarise(episodes, record(task).success)
     return {"success": summary.success, "collisions": summary.collisions, "return": summary.mean_return}
 
 

@@ -24,11 +24,14 @@ from pathlib import Path
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.checkpoints import load_state
-from agents.evaluate import summarise
-from agents.experiments import train_run
-from agents.highway_eval import PAPER, HighwayPolicy, density_sweep
-from agents.report import plot_collision_rate, plot_density
+from agents.evaluation.commands import EVAL_SEED
+from agents.evaluation.episodes import summarise
+from agents.evaluation.highway import PAPER, density_sweep
+from agents.evaluation.report import plot_collision_rate, plot_density
+from agents.learner.checkpoints import load_state
+from agents.learner.experiments import train_run
+from agents.learner.policies import Policy
+from agents.registry import record
 from mjdrive.files import write_text_atomically
 
 RUNS = Path("runs")
@@ -49,13 +52,14 @@ def evaluate(algo: str, seed: int, episodes: int) -> dict:
     cache = run_dir(algo, seed) / f"density_{episodes}.json"
     if cache.exists():
         return {int(k): v for k, v in json.loads(cache.read_text()).items()}
-    policy = HighwayPolicy.load("highway", run_dir(algo, seed) / "policy.pt")
-    results = density_sweep(policy, DENSITIES, episodes, progress=False)
+    policy = Policy.load("highway", run_dir(algo, seed) / "policy.pt")
+    results = density_sweep(policy, DENSITIES, episodes, EVAL_SEED, progress=False)
+    success = record("highway").success
     scores = {}
     for n, eps in results.items():
         scores[n] = {}
         for label, subset in (("20", eps[:20]), ("all", eps)):
-            s = summarise("highway", subset)
+            s = summarise(subset, success)
             scores[n][label] = {"success": s.success, "reward": s.mean_return, "duration": s.mean_duration}
     write_text_atomically(cache, json.dumps(scores))
     return scores

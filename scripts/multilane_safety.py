@@ -1,10 +1,12 @@
 """Seed 004 measured: collisions per episode with and without the collision-avoidance layer.
 
 Trains the multilane policy twice with the project's own command, with the
-layer on (seed 004's setting, the default) and off (``safety.enabled=false``),
-skipping runs already finished; then evaluates each trained policy and the
-uniform-random policy without and with the layer on the same episodes, and
-plots the collision rate over training of both runs. Rerun with:
+layer on (seed 004's setting, the default) and off (``avoidance.enabled=false``;
+the training config's ``safety`` part is now named ``avoidance``, so this override
+was ``safety.enabled=false`` before), skipping runs already finished; then
+evaluates each trained policy and the uniform-random policy without and with the
+layer on the same episodes (``mjdrive eval multilane``'s comparison, seed 2024),
+and plots the collision rate over training of both runs. Rerun with:
 
     python scripts/multilane_safety.py [--seed 0] [--episodes 50] [--out docs/images/results]
 """
@@ -17,9 +19,12 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.experiments import train_run
-from agents.highway_eval import HighwayPolicy, safety_rows, safety_table
-from agents.report import plot_collision_rate
+from agents.evaluation.commands import EVAL_SEED
+from agents.evaluation.highway import AVOIDANCE_COLUMNS, avoidance_rows
+from agents.evaluation.report import plot_collision_rate, table
+from agents.learner.experiments import train_run
+from agents.learner.policies import Policy
+from agents.registry import record
 
 RUNS = Path("runs")
 
@@ -29,13 +34,15 @@ def run_dir(layer: bool, seed: int) -> Path:
 
 
 def train(layer: bool, seed: int) -> None:
-    train_run("multilane", "ddqn", seed, run_dir(layer, seed), [] if layer else ["safety.enabled=false"])
+    train_run("multilane", "ddqn", seed, run_dir(layer, seed), [] if layer else ["avoidance.enabled=false"])
 
 
-def evaluate(path: Path | None, episodes: int) -> list[tuple[str, dict]]:
-    """Seed 004's comparison for the policy file at ``path`` (None: uniform-random actions)."""
-    policy = HighwayPolicy.load("multilane", path, random=path is None)
-    return safety_rows(policy, episodes, progress=False)
+def evaluate(path: Path | None, label: str, episodes: int) -> list[tuple[str, object]]:
+    """Seed 004's comparison for the policy file at ``path`` (None: uniform-random actions), its
+    rows labelled ``label, without the layer`` and ``label, with the layer``."""
+    policy = Policy.uniform_random("multilane") if path is None else Policy.load("multilane", path)
+    policy.label = label
+    return avoidance_rows(record("multilane"), policy, episodes, EVAL_SEED, progress=False)
 
 
 def main() -> None:
@@ -51,9 +58,9 @@ def main() -> None:
     labels = ["random", "DDQN trained with the layer", "DDQN trained without it"]
     # Evaluations run in worker processes: in threads they would share one interpreter lock.
     with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
-        tables = list(pool.map(evaluate, paths, [args.episodes] * len(paths)))
-    for label, rows in zip(labels, tables):
-        print(safety_table(rows, label))
+        tables = list(pool.map(evaluate, paths, labels, [args.episodes] * len(paths)))
+    for rows in tables:
+        print(table(rows, AVOIDANCE_COLUMNS))
         print()
     path = Path(args.out) / "multilane_collision_rate.png"
     plot_collision_rate(path, {label: run_dir(layer, args.seed) / "train.csv"

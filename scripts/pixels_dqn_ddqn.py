@@ -27,11 +27,15 @@ from pathlib import Path
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.checkpoints import load_policy_file
-from agents.config import train_config
-from agents.experiments import train_run
-from agents.report import plot_collision_rate
-from agents.sensor_eval import EVAL_SEED, SensorPolicy, SensorRow, pixel_latency, run_policy, table
+from agents.evaluation.commands import EVAL_SEED
+from agents.evaluation.episodes import Summary, run_episodes, summarise
+from agents.evaluation.latency import pixel_latency
+from agents.evaluation.report import plot_collision_rate, table
+from agents.learner.checkpoints import load_policy_file
+from agents.learner.experiments import train_run
+from agents.learner.policies import Policy
+from agents.registry import record, train_config
+from mjdrive.envs import make_env
 from mjdrive.files import write_text_atomically
 
 RUNS = Path("runs")
@@ -47,22 +51,41 @@ def train(algo: str, seed: int) -> None:
     train_run("pixels", algo, seed, run_dir(algo, seed))
 
 
+def load(path: Path) -> Policy:
+    """The pixel policy at ``path``, in the task config greedy evaluations run in."""
+    policy = Policy.load("pixels", path)
+    policy.config = record("pixels").evaluation_task(policy.config)
+    return policy
+
+
+def episodes_of(policy: Policy, episodes: int) -> list:
+    """``episodes`` greedy episodes of ``policy`` in one world from ``EVAL_SEED`` (as ``mjdrive eval
+    pixels``: every policy meets the same starts and traffic)."""
+    env = make_env("pixels", policy.config, 1, EVAL_SEED)
+    try:
+        return run_episodes(env, policy.actor_for(env), episodes, desc=policy.label)
+    finally:
+        env.close()
+
+
 def evaluate(algo: str, seed: int, episodes: int, which: str = "last") -> dict:
-    """The row of the run's final policy (``which='last'``: policy.pt) or of its best evaluation
-    during training (``'best'``: best.pt) over ``episodes`` episodes; cached in the run directory."""
+    """The summary (a dict of :class:`Summary` fields) of the run's final policy (``which='last'``:
+    policy.pt) or of its best evaluation during training (``'best'``: best.pt) over ``episodes``
+    episodes; cached in the run directory."""
     name = {"last": "policy", "best": "best"}[which]
-    cache = run_dir(algo, seed) / (f"eval_{episodes}.json" if which == "last" else f"eval_best_{episodes}.json")
+    cache = run_dir(algo, seed) / (f"summary_{episodes}.json" if which == "last" else f"summary_best_{episodes}.json")
     if cache.exists():
         return json.loads(cache.read_text())
-    policy = SensorPolicy.load("pixels", run_dir(algo, seed) / f"{name}.pt")
-    row = SensorRow.of("pixels", f"{algo} seed {seed}", run_policy(policy, episodes, EVAL_SEED, progress=False))
-    write_text_atomically(cache, json.dumps(asdict(row)))
-    return asdict(row)
+    policy = load(run_dir(algo, seed) / f"{name}.pt")
+    summary = asdict(summarise(episodes_of(policy, episodes), record("pixels").success))
+    write_text_atomically(cache, json.dumps(summary))
+    return summary
 
 
-def random_row(episodes: int) -> SensorRow:
-    policy = SensorPolicy("pixels", None, train_config("pixels").task, "uniform random")
-    return SensorRow.of("pixels", "uniform random", run_policy(policy, episodes, EVAL_SEED, progress=False))
+def random_row(episodes: int) -> tuple[str, Summary]:
+    config = record("pixels").evaluation_task(train_config("pixels").task)
+    policy = Policy.uniform_random("pixels", config)
+    return policy.label, summarise(episodes_of(policy, episodes), record("pixels").success)
 
 
 def training_seconds(algo: str, seed: int) -> float:
@@ -100,15 +123,15 @@ def main() -> None:
                          else f"{values.mean():.1f} ± {values.std():.1f}{unit}")
         print(f"| {algo} | " + " | ".join(cells) + " |")
     print("\nper run, and the uniform-random baseline on the same episodes")
-    rows = [SensorRow(**scores[job]) for job in jobs] + [baseline]
-    print(table("pixels", rows))
+    rows = [(f"{algo} seed {seed}", Summary(**scores[(algo, seed)])) for algo, seed in jobs] + [baseline]
+    print(table(rows, record("pixels").columns))
     print("\n| run | command | frames | episodes | training time (s) |")
     print("|---|---|---|---|---|")
     for algo, seed in jobs:
         policy = load_policy_file(run_dir(algo, seed) / "policy.pt")
         print(f"| {algo} seed {seed} | `{policy.command}` | {policy.frames} | {policy.episodes} | "
               f"{training_seconds(algo, seed):.0f} |")
-    latency = pixel_latency(SensorPolicy.load("pixels", run_dir("ddqn", args.seeds[0]) / "policy.pt"))
+    latency = pixel_latency(load(run_dir("ddqn", args.seeds[0]) / "policy.pt"))
     print(f"\ngreedy inference per frame, one thread: {latency.total_ms:.2f} ms (render and grayscale "
           f"{latency.render_ms:.2f} ms, network {latency.network_ms:.2f} ms; seed 003's budget 50 ms)")
     plots = Path(args.plots)

@@ -1,5 +1,51 @@
-"""Test-wide settings: headless EGL rendering, chosen before any test imports MuJoCo."""
+"""Test-wide settings and shared stand-ins.
+
+Rendering is headless EGL, chosen before any test imports MuJoCo. The stand-in policy files
+are small networks with known weights, so that tests can reason about what they choose.
+"""
 
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+import pytest  # noqa: E402
+import torch  # noqa: E402
+
+
+def make_policy_file(task: str, seed: int = 0, hidden=(8, 8)):
+    """A random policy file for seed 000's braking or driving task, with ``hidden`` widths."""
+    from agents.learner.checkpoints import PolicyFile
+    from agents.learner.networks import q_network
+
+    torch.manual_seed(seed)
+    if task == "braking":
+        key, names, low, high, n = "braking_observation", ["d_obs", "v", "coll"], [0, 0, 0], [60, 40, 1], 2
+    else:
+        key, names, low, high, n = "driving_observation", ["coll", "d", "phi"], [0, -10, -3.14], [1, 10, 3.14], 5
+    network = q_network(low, high, n, hidden)
+    return PolicyFile(task=task, algo="ddqn", observation_key=key, observation_names=names, low=low, high=high,
+                      num_actions=n, hidden=list(hidden), state_dict=network.state_dict(), config={},
+                      command="test", seed=seed, frames=0, episodes=0)
+
+
+def make_brake_within(distance: float):
+    """A linear braking policy file that brakes when d_obs < ``distance`` (m): the network sees
+    d_obs scaled to (d_obs - 30) / 30 and Q(brake) - Q(drive) = (distance - 30) / 30 - that."""
+    policy = make_policy_file("braking", hidden=())
+    weight = torch.tensor([[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    bias = torch.tensor([(distance - 30.0) / 30.0, 0.0])
+    policy.state_dict = dict(policy.state_dict)
+    policy.state_dict["1.0.weight"], policy.state_dict["1.0.bias"] = weight, bias
+    return policy
+
+
+@pytest.fixture
+def policy_file():
+    """``policy_file(task, seed=0, hidden=(8, 8))``: a random braking or driving policy file."""
+    return make_policy_file
+
+
+@pytest.fixture
+def brake_within():
+    """``brake_within(distance)``: a braking policy file that brakes when d_obs < distance (m)."""
+    return make_brake_within

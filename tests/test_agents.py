@@ -1,38 +1,16 @@
-"""The learning side: checkpoints, the supervisor, configs (no training here: see test_training)."""
+"""The learning side: policy files, the supervisor and its TTC brake, configs (no training here: see
+test_training)."""
 
 import pytest
 import torch
 from tensordict import TensorDict
 
 import mjdrive  # noqa: F401
-from agents.checkpoints import CheckpointError, PolicyFile
-from agents.config import train_config
-from agents.networks import q_network
-from agents.policies import actor_from_policy, load_actor
-from agents.supervisor import BRAKING, DRIVING, SAFETY, SafetyConfig, Supervisor
-
-
-def policy_file(task: str, seed: int = 0, hidden=(8, 8)) -> PolicyFile:
-    torch.manual_seed(seed)
-    if task == "braking":
-        key, names, low, high, n = "braking_observation", ["d_obs", "v", "coll"], [0, 0, 0], [60, 40, 1], 2
-    else:
-        key, names, low, high, n = "driving_observation", ["coll", "d", "phi"], [0, -10, -3.14], [1, 10, 3.14], 5
-    network = q_network(low, high, n, hidden)
-    return PolicyFile(task=task, algo="ddqn", observation_key=key, observation_names=names, low=low, high=high,
-                      num_actions=n, hidden=list(hidden), state_dict=network.state_dict(), config={},
-                      command="test", seed=seed, frames=0, episodes=0)
-
-
-def brake_within(distance: float) -> PolicyFile:
-    """A linear braking policy that brakes when d_obs < ``distance`` (m): the network sees
-    d_obs scaled to (d_obs - 30) / 30 and Q(brake) - Q(drive) = (distance - 30) / 30 - that."""
-    policy = policy_file("braking", hidden=())
-    weight = torch.tensor([[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-    bias = torch.tensor([(distance - 30.0) / 30.0, 0.0])
-    policy.state_dict = dict(policy.state_dict)
-    policy.state_dict["1.0.weight"], policy.state_dict["1.0.bias"] = weight, bias
-    return policy
+from agents.learner.checkpoints import CheckpointError, PolicyFile
+from agents.learner.networks import q_network
+from agents.learner.policies import POLICY_DIR, actor_from_policy, load_actor
+from agents.registry import train_config
+from agents.rules.supervisor import BRAKING, DRIVING, TTC_BRAKE, Supervisor, TTCBrakeConfig
 
 
 def observations(n: int = 256, seed: int = 0) -> TensorDict:
@@ -43,7 +21,7 @@ def observations(n: int = 256, seed: int = 0) -> TensorDict:
     return TensorDict({"braking_observation": braking, "driving_observation": driving}, [n])
 
 
-def test_policy_file_round_trip_gives_identical_actions(tmp_path):
+def test_policy_file_round_trip_gives_identical_actions(tmp_path, policy_file):
     original = policy_file("driving", seed=3)
     original.save(tmp_path / "p.pt")
     loaded, info = load_actor(tmp_path / "p.pt", "driving")
@@ -53,7 +31,7 @@ def test_policy_file_round_trip_gives_identical_actions(tmp_path):
     assert not list(tmp_path.glob(".*partial"))  # written through a temporary name
 
 
-def test_wrong_task_shape_or_file_is_a_clear_error(tmp_path):
+def test_wrong_task_shape_or_file_is_a_clear_error(tmp_path, policy_file):
     policy_file("braking").save(tmp_path / "braking.pt")
     with pytest.raises(CheckpointError, match="task is 'braking', expected 'driving'"):
         load_actor(tmp_path / "braking.pt", "driving")
@@ -69,7 +47,7 @@ def test_wrong_task_shape_or_file_is_a_clear_error(tmp_path):
         load_actor(tmp_path / "junk.pt", "driving")
 
 
-def test_supervisor_brakes_exactly_when_the_braking_policy_says_so():
+def test_supervisor_brakes_exactly_when_the_braking_policy_says_so(policy_file, brake_within):
     braking = actor_from_policy(brake_within(30.0))
     driving = actor_from_policy(policy_file("driving", seed=2))
     td = Supervisor(braking, driving)(observations())
@@ -80,16 +58,16 @@ def test_supervisor_brakes_exactly_when_the_braking_policy_says_so():
     assert torch.all(td["acting"][brakes] == BRAKING) and torch.all(td["acting"][~brakes] == DRIVING)
 
 
-def test_safety_rule_brakes_only_under_the_time_to_collision_and_counts():
+def test_ttc_brake_brakes_only_under_the_time_to_collision_and_counts(policy_file, brake_within):
     braking = actor_from_policy(brake_within(5.0))
     driving = actor_from_policy(policy_file("driving", seed=2))
-    supervisor = Supervisor(braking, driving, SafetyConfig(enabled=True, ttc=1.5, min_gap=2.0))
+    supervisor = Supervisor(braking, driving, TTCBrakeConfig(enabled=True, ttc=1.5, min_gap=2.0))
     td = supervisor(observations())
     d_obs, v = td["braking_observation"][:, 0], td["braking_observation"][:, 1]
     rule = (d_obs < 2.0) | (d_obs < 1.5 * v)
     policy_brakes = td["braking_action"] == 0
     assert torch.all(td["action"][rule | policy_brakes] == 0)
-    assert torch.equal(td["acting"] == SAFETY, rule & ~policy_brakes)
+    assert torch.equal(td["acting"] == TTC_BRAKE, rule & ~policy_brakes)
     assert supervisor.interventions == int((rule & ~policy_brakes).sum()) > 0
 
 
@@ -106,8 +84,7 @@ def test_train_config_defaults_are_table_ii_and_overrides_are_checked():
 
 @pytest.mark.parametrize("task", ["braking", "driving", "highway", "multilane"])
 def test_shipped_policies_load_and_say_what_made_them(task):
-    from agents.drive import POLICY_DIR
-    from agents.policies import task_config_of
+    from agents.learner.policies import task_config_of
     from mjdrive.configs import flatten
 
     path = POLICY_DIR / f"{task}_ddqn_seed0.pt"
@@ -127,7 +104,7 @@ def test_highway_policy_round_trip_and_its_observation_names_are_checked(tmp_pat
     from mjdrive.tasks import HighwayTask
 
     config = train_config("highway")
-    spec = HighwayTask(config.task).observation_specs["highway_observation"]
+    spec = HighwayTask.policy_spec(config.task)
     torch.manual_seed(0)
     network = q_network(spec.low, spec.high, 5, (8, 8))
     original = PolicyFile(task="highway", algo="dqn", observation_key="highway_observation",

@@ -36,7 +36,7 @@ def place(task, cars):
     s = np.array([ego.s[0] + ahead for _, ahead, _ in cars])
     traffic._insert(lanes, s, np.array([v for _, _, v in cars]))
     traffic.speed[: len(cars)] = [v for _, _, v in cars]
-    task._measure()
+    task.measure()
 
 
 # --- meta-actions on the car ----------------------------------------------------------------------
@@ -68,7 +68,10 @@ def test_slower_and_faster_reach_the_target_speeds(empty_road):
     for _ in range(2):
         r = task.step(IDLE)
     assert r.info["target_speed"] == 19.0 and abs(r.info["speed"] - 19.0) < 0.5
-    assert not task.driver.act(FASTER) or task.driver.target_speed == 27.0
+    assert task.driver.act(FASTER)                           # 19 -> 27 m/s: there is a faster target
+    assert task.driver.target_speed == 27.0
+    assert not task.driver.act(FASTER)                       # 27 m/s is the top target speed
+    assert task.driver.target_speed == 27.0                  # and a refused faster leaves it there
 
 
 def test_an_empty_road_is_driven_for_the_whole_episode(empty_road):
@@ -112,7 +115,7 @@ def test_the_task_observes_the_cars_it_carries(empty_road):
     task = empty_road
     task.reset(3)
     place(task, [(1, 30.0, 20.0), (0, -6.0, 26.0), (0, -20.0, 26.0), (2, 80.0, 20.0)])
-    observation = task._observations()
+    observation = task.observe()
     table = observation[OBSERVATION_KEY].reshape(5, 5)
     ego_speed = float(task.ego.speed[0])
     np.testing.assert_allclose(table[1], [1, -6.0, 0.0, 26.0 - ego_speed, 0.0], atol=0.05)  # alongside
@@ -122,7 +125,7 @@ def test_the_task_observes_the_cars_it_carries(empty_road):
     gap, speed, leader_speed = observation[LEADER_KEY]
     assert gap == pytest.approx(200.0) and leader_speed == pytest.approx(speed)  # nobody ahead in lane 0
     place(task, [(0, 30.0, 20.0)])
-    gap, _, leader_speed = task._observations()[LEADER_KEY]
+    gap, _, leader_speed = task.observe()[LEADER_KEY]
     assert gap == pytest.approx(30.0 - task.car_length, abs=0.05) and leader_speed == pytest.approx(20.0)
 
 
@@ -220,14 +223,14 @@ def test_multilane_observes_six_neighbours_and_the_lane_from_the_right():
     task.close()
 
 
-# --- the safety layer and seed 004's exploration --------------------------------------------------
+# --- seed 004's collision-avoidance layer and seed 004's exploration --------------------------------------------------
 
 
-def test_safety_layer_slows_only_when_the_leader_is_too_close():
+def test_avoidance_layer_slows_only_when_the_leader_is_too_close():
     import torch
     from tensordict import TensorDict
 
-    from agents.safety import SafetyLayer, SafetyLayerConfig
+    from agents.rules.avoidance import AvoidanceConfig, AvoidanceLayer
 
     class Always:
         in_keys, out_keys = [OBSERVATION_KEY], ["action"]
@@ -236,28 +239,28 @@ def test_safety_layer_slows_only_when_the_leader_is_too_close():
             td.set("action", torch.full((td.batch_size[0],), FASTER))
             return td
 
-    layer = SafetyLayer(Always(), SafetyLayerConfig(enabled=True, min_gap=5.0, time_headway=1.0, ttc=4.0))
+    layer = AvoidanceLayer(Always(), AvoidanceConfig(enabled=True, min_gap=5.0, time_headway=1.0, ttc=4.0))
     leader = torch.tensor([[100.0, 27.0, 20.0],    # TTC 14 s, gap beyond 5 + 27 m: drive on
                            [20.0, 27.0, 20.0],     # gap under 32 m: slow
                            [60.0, 27.0, 10.0],     # TTC 3.5 s: slow
                            [200.0, 27.0, 27.0]])   # nobody ahead
     td = layer(TensorDict({LEADER_KEY: leader, OBSERVATION_KEY: torch.zeros(4, 25)}, [4]))
     assert td.get("action").tolist() == [FASTER, SLOWER, SLOWER, FASTER]
-    assert td.get("safety_intervened").tolist() == [False, True, True, False]
+    assert td.get("avoidance_intervened").tolist() == [False, True, True, False]
     assert (layer.interventions, layer.decisions) == (2, 4)
 
 
-def test_safety_layer_keeps_a_full_throttle_policy_off_a_slow_car():
+def test_avoidance_layer_keeps_a_full_throttle_policy_off_a_slow_car():
     import torch
     from tensordict import TensorDict
 
-    from agents.safety import SafetyLayer, SafetyLayerConfig
+    from agents.rules.avoidance import AvoidanceConfig, AvoidanceLayer
 
     task = empty_highway(start_lane=1)
     task.reset(0)
     place(task, [(1, 60.0, 12.0)])
-    layer = SafetyLayer(lambda td: td.set("action", torch.tensor([FASTER])), SafetyLayerConfig(enabled=True))
-    observations = task._observations()
+    layer = AvoidanceLayer(lambda td: td.set("action", torch.tensor([FASTER])), AvoidanceConfig(enabled=True))
+    observations = task.observe()
     for _ in range(12):
         td = TensorDict({k: torch.from_numpy(v)[None] for k, v in observations.items()}, [1])
         result = task.step(int(layer(td).get("action")[0]))
@@ -270,8 +273,8 @@ def test_safety_layer_keeps_a_full_throttle_policy_off_a_slow_car():
 def test_seed_004_exploration_decays_by_its_rate_each_frame():
     from torchrl.data import Categorical
 
-    from agents.config import train_config
-    from agents.dqn import make_exploration
+    from agents.learner.dqn import make_exploration
+    from agents.registry import train_config
 
     dqn = train_config("multilane").dqn
     exploration = make_exploration(Categorical(5), dqn)

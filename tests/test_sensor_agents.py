@@ -9,11 +9,11 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 import mjdrive  # noqa: F401
-from agents.checkpoints import CheckpointError, PolicyFile
-from agents.config import train_config
-from agents.dqn import SoftmaxSampling, make_actor, make_buffer
-from agents.networks import build_q_network
-from agents.policies import actor_from_policy, load_actor
+from agents.learner.checkpoints import CheckpointError, PolicyFile
+from agents.learner.dqn import SoftmaxSampling, make_actor, make_buffer
+from agents.learner.networks import build_q_network
+from agents.learner.policies import actor_from_policy, load_actor
+from agents.registry import train_config
 from mjdrive.configs import flatten
 from mjdrive.envs import make_env
 from mjdrive.tasks import PixelConfig, PixelTask
@@ -70,7 +70,7 @@ def test_a_pixel_checkpoint_that_does_not_fit_is_refused(tmp_path):
     small = pixel_policy_file()
     small.config = {**small.config, "task.image_size": 64}
     small.save(tmp_path / "small.pt")
-    with pytest.raises(CheckpointError, match=r"image \[1, 128, 128\] do not match"):
+    with pytest.raises(CheckpointError, match=r"image \[1, 128, 128\] does not match"):
         load_actor(tmp_path / "small.pt", "pixels")
 
 
@@ -117,10 +117,10 @@ def test_the_ray_actor_has_seed_001s_30_unit_layer():
 
 @pytest.mark.parametrize("task, algo", [("pixels", "ddqn"), ("rays", "dqn")])
 def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo):
-    from agents.policies import task_config_of
-    from agents.sensor_eval import SHIPPED
+    from agents.learner.policies import task_config_of
+    from agents.registry import record
 
-    path = SHIPPED[task]
+    path = record(task).shipped
     assert path.name == f"{task}_{algo}_seed0.pt"
     actor, policy = load_actor(path, task)
     assert (policy.task, policy.algo, policy.seed) == (task, algo, 0)  # as the file is named
@@ -137,14 +137,15 @@ def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo):
 
 
 def test_the_pixel_film_shows_the_network_input_beside_the_chase_view(tmp_path):
-    from agents.film import film_sensor_policy
-    from agents.sensor_eval import SensorPolicy
+    from agents.film import film
+    from agents.learner.policies import Policy
+    from agents.registry import record
     from mjdrive.rollout import RolloutConfig
     from mjdrive.video import read_video
 
     pixel_policy_file().save(tmp_path / "pixels.pt")
     config = RolloutConfig(route=3, seconds=1.0, out=str(tmp_path / "film.mp4"), width=320, height=180, traffic=0)
-    result = film_sensor_policy(config, SensorPolicy.load("pixels", tmp_path / "pixels.pt"), progress=False)
+    result = film(record("pixels"), config, Policy.load("pixels", tmp_path / "pixels.pt"), progress=False)
     video = read_video(result["video"])
     assert video.shape == (20, 180, 320 + 180, 3) and result["decisions"] == 20
     panel = video[10, 40:, 320:].astype(int)  # below the title: the grayscale frame the network read

@@ -151,7 +151,7 @@ def test_the_ray_car_reaches_a_near_destination_and_is_paid_for_it():
         task.reset(0)  # heading east along the south street, the goal 50-60 m ahead
         for _ in range(100):
             # Turn the heading command onto the bearing: a perfect policy on an empty street.
-            bearing = task._observe()[3]
+            bearing = task.observe()[RAYS][3]
             result = task.step(LEFT if bearing > 0.05 else RIGHT if bearing < -0.05 else KEEP)
             if result.terminated or result.truncated:
                 break
@@ -167,7 +167,7 @@ def test_bad_task_settings_name_the_field():
         make_task("pixels", PixelConfig(steering_bins=1))
     with pytest.raises(ValueError, match="RayConfig.goal"):
         make_task("rays", RayConfig(goal=(5, 5)))
-    with pytest.raises(ValueError, match="pixel action"):
+    with pytest.raises(ValueError, match="pixels action"):
         task = make_task("pixels", replace(PixelConfig(), traffic=0))
         try:
             task.reset(0)

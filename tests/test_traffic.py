@@ -182,20 +182,30 @@ def test_pedestrians_cross_only_at_crosswalks_during_the_walk_phase():
 @pytest.mark.parametrize("make", ["highway", "town"])
 def test_same_seed_same_trajectories(make, highway):
     def run(seed):
+        """The active cars' final poses, and how far (m) each car active throughout moved."""
         if make == "highway":
             traffic = HighwayTraffic(highway, HighwayTrafficConfig(vehicles=40), 40, FOOTPRINT)
             ego = EgoOnRoad(s=200.0, d=0.0, speed=20.0)
             traffic.spawn(ego, seed=seed)
-            for _ in range(400):
-                ego.s += 1.0
-                traffic.step(DT, ego)
         else:
             _, traffic, ego = town_traffic(seed=seed, pedestrians=10)
-            for _ in range(400):
+        start, started = traffic.poses().copy(), traffic.active.copy()
+        for _ in range(400):  # 20 s
+            if make == "highway":
+                ego.s += 1.0
+                traffic.step(DT, ego)
+            else:
                 traffic.advance(DT, ego, 0.0)
-        return traffic.poses()[traffic.active]
-    np.testing.assert_array_equal(run(7), run(7))
-    assert not np.array_equal(run(7), run(8))
+        throughout = started & traffic.active
+        moved = np.hypot(*(traffic.poses()[throughout, :2] - start[throughout, :2]).T)
+        return traffic.poses()[traffic.active], moved
+
+    first, moved = run(7)
+    np.testing.assert_array_equal(first, run(7)[0])
+    # Two frozen runs would also be equal: the cars must have driven. Highway cars want 20-30 m/s:
+    # 200 m in 20 s is half the slowest; town cars also wait at red lights (measured ~60 m).
+    assert moved.size > 0 and np.median(moved) > (200.0 if make == "highway" else 20.0)  # m
+    assert not np.array_equal(first, run(8)[0])
 
 
 def test_world_traffic_moves_kinematic_cars_and_the_ego_can_hit_them():
@@ -236,12 +246,18 @@ def test_a_reset_replays_the_same_traffic(highway):
     def run():
         ego = EgoOnRoad(s=200.0, d=0.0, speed=20.0)
         traffic.spawn(ego, seed=11)
+        start, started = traffic.poses().copy(), traffic.active.copy()
         for _ in range(int(13 / DT)):  # not a whole number of decision periods
             ego.s += 1.0
             traffic.step(DT, ego)
-        return traffic.poses()[traffic.active].copy()
+        throughout = started & traffic.active
+        moved = np.hypot(*(traffic.poses()[throughout, :2] - start[throughout, :2]).T)
+        return traffic.poses()[traffic.active].copy(), moved
 
-    np.testing.assert_array_equal(run(), run())
+    first, moved = run()
+    np.testing.assert_array_equal(first, run()[0])
+    # and not because nothing moved: cars wanting 20-30 m/s cover over 130 m (10 m/s) in 13 s
+    assert moved.size > 0 and np.median(moved) > 130.0  # m
 
 
 def test_slow_walkers_cross_too():

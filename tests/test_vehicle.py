@@ -46,13 +46,33 @@ def test_car_xml_loads_standalone_with_project_conventions():
     assert mujoco.mjtJoint.mjJNT_FREE not in model.jnt_type  # the placer adds it
     assert (model.geom_user[:, 0] == SemanticClass.VEHICLE).all()
     assert model.opt.timestep == 0.005
-    for name in ("differential", "front_antiroll", "rear_antiroll"):
-        assert model.tendon(name).id >= 0
-    for name in ("steer_left", "steer_right", "drive"):
-        assert model.actuator(name).id >= 0
+    # Fixed tendons: the open differential averages the rear spins; each anti-roll bar is a
+    # spring (N/m) on its axle's left-right suspension travel difference.
+    couplings = {
+        "differential": ([("rear_left_spin", 0.5), ("rear_right_spin", 0.5)], 0.0),
+        "front_antiroll": ([("front_left_suspension", 1.0), ("front_right_suspension", -1.0)], 20000.0),
+        "rear_antiroll": ([("rear_left_suspension", 1.0), ("rear_right_suspension", -1.0)], 20000.0),
+    }
+    for name, (joints, stiffness) in couplings.items():
+        i = model.tendon(name).id
+        wraps = range(model.tendon_adr[i], model.tendon_adr[i] + model.tendon_num[i])
+        assert all(model.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT for w in wraps), name
+        assert [(model.joint(model.wrap_objid[w]).name, float(model.wrap_prm[w])) for w in wraps] == joints
+        assert model.tendon_stiffness[i] == pytest.approx(stiffness), name
+    # Actuators: each steering servo on its own knuckle, the drive on the differential.
+    for name, kind, target in (
+        ("steer_left", mujoco.mjtTrn.mjTRN_JOINT, model.joint("front_left_steer").id),
+        ("steer_right", mujoco.mjtTrn.mjTRN_JOINT, model.joint("front_right_steer").id),
+        ("drive", mujoco.mjtTrn.mjTRN_TENDON, model.tendon("differential").id),
+    ):
+        assert model.actuator_trntype[model.actuator(name).id] == kind, name
+        assert model.actuator_trnid[model.actuator(name).id, 0] == target, name
     for name in ("camera_mount", "chase_target", "collision_zone"):
-        assert model.site(name).id >= 0
-    assert model.sensor("collision_touch").type == mujoco.mjtSensor.mjSENS_TOUCH
+        assert model.site_bodyid[model.site(name).id] == model.body("chassis").id, name  # rides on the body
+    touch = model.sensor("collision_touch")
+    assert touch.type == mujoco.mjtSensor.mjSENS_TOUCH
+    assert model.sensor_objtype[touch.id] == mujoco.mjtObj.mjOBJ_SITE
+    assert model.sensor_objid[touch.id] == model.site("collision_zone").id
     for i in range(model.ngeom):
         bits = (int(model.geom_contype[i]), int(model.geom_conaffinity[i]))
         if model.geom(i).name.endswith("_tyre"):

@@ -1,6 +1,8 @@
 """Tasks: observations, actions, rewards and terminations, in plain numpy.
 
-``TASKS`` names each task with its config class; :func:`make_task` builds one.
+``TASKS`` is the simulator side's registry: each task name with its task class and config
+class (the learning side's record of the same name is ``agents.registry``).
+:func:`make_task` builds one. Every task follows :class:`~mjdrive.tasks.base.TaskBase`'s step.
 """
 
 from __future__ import annotations
@@ -11,9 +13,9 @@ from mjdrive.tasks.actions import (
     TABLE_I,
     ActionConfig,
 )
-from mjdrive.tasks.base import REASONS, ObservationSpec, StepResult, Task
+from mjdrive.tasks.base import REASONS, ObservationSpec, StepResult, Task, TaskBase
 from mjdrive.tasks.braking import BrakingConfig, BrakingTask
-from mjdrive.tasks.driving import DrivingConfig, DrivingTask
+from mjdrive.tasks.driving import DrivingConfig, DrivingTask, SupervisorConfig, SupervisorTask
 from mjdrive.tasks.highway import HighwayTask, HighwayTaskConfig
 from mjdrive.tasks.meta_actions import META_ACTIONS
 from mjdrive.tasks.multilane import MultilaneConfig, MultilaneTask
@@ -23,11 +25,20 @@ from mjdrive.tasks.rays import RAY_ACTIONS, RayConfig, RayTask
 TASKS = {
     "braking": (BrakingTask, BrakingConfig),        # seed 000
     "driving": (DrivingTask, DrivingConfig),        # seed 000
+    "supervisor": (SupervisorTask, SupervisorConfig),  # seed 000's combined architecture
     "highway": (HighwayTask, HighwayTaskConfig),    # seed 002
     "multilane": (MultilaneTask, MultilaneConfig),  # seed 004
     "pixels": (PixelTask, PixelConfig),             # seed 003
     "rays": (RayTask, RayConfig),                   # seed 001
 }
+
+
+def register_task(name: str, task_class: type, config_class: type) -> None:
+    """Make task ``name`` known: ``task_class(config)`` builds it from a ``config_class`` instance.
+    The learning side's record of the same name is ``agents.registry.register``."""
+    if name in TASKS:
+        raise ValueError(f"task {name!r} is already registered")
+    TASKS[name] = (task_class, config_class)
 
 
 def task_config(name: str):
@@ -73,7 +84,11 @@ __all__ = [
     "RayConfig",
     "RayTask",
     "StepResult",
+    "SupervisorConfig",
+    "SupervisorTask",
     "Task",
+    "TaskBase",
     "make_task",
+    "register_task",
     "task_config",
 ]

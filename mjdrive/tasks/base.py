@@ -1,14 +1,16 @@
-"""What every task gives back, and what every task offers.
+"""What every task gives back, what every task offers, and the one step they share.
 
 Tasks are plain numpy: a task owns a :class:`~mjdrive.world.World`, turns a
 discrete action into controls, steps the world and says what came of it.
-The torchrl adapter (:mod:`mjdrive.envs`) batches tasks without knowing any.
+:class:`TaskBase` holds the step every task follows (check the action, run
+the control periods, end on time); a task supplies its parts. The torchrl
+adapter (:mod:`mjdrive.envs`) batches tasks through :class:`Task` alone.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -69,19 +71,158 @@ REASONS = ("running", "collision", "stopped", "time limit", "completed", "off ro
 
 
 class Task(Protocol):
-    """The interface :class:`mjdrive.envs.TaskEnv` relies on."""
+    """Exactly what :class:`mjdrive.envs.TaskEnv` and the learning side call on a task.
 
+    :class:`TaskBase` implements ``step`` for every task; a task supplies the parts.
+    """
+
+    name: str                                               # the registry name ("braking", ...)
+    config: object                                          # its frozen config dataclass
     observation_specs: dict[str, ObservationSpec | ImageSpec]
-    observation_key: str          # the entry of observation_specs its policy reads
-    # policy_keys (optional): every entry its policy reads, observation_key first (pixels: image, speed)
+    observation_key: str                                    # the policy's main input
+    policy_keys: tuple[str, ...]                            # every input the policy reads, observation_key first
     num_actions: int
-    info_keys: tuple[str, ...]
+    info_keys: tuple[str, ...]                              # the float entries of StepResult.info
+    world: object                                           # its World
+    on_control_step: Callable[[Task], None] | None          # called after every control period (films, rules)
 
-    def reset(self, seed: int) -> dict[str, np.ndarray]: ...
+    @classmethod
+    def policy_specs(cls, config) -> dict[str, ObservationSpec | ImageSpec]: ...
+
+    @classmethod
+    def action_count(cls, config) -> int: ...
+
+    def reset(self, seed: int, route: int | None = None) -> dict[str, np.ndarray]: ...
 
     def step(self, action: int) -> StepResult: ...
 
     def close(self) -> None: ...
+
+
+class TaskBase:
+    """The step every task shares; subclasses supply its parts.
+
+    One decision (:meth:`step`):
+
+    1. check the action (an integer in [0, num_actions));
+    2. ``apply(action)``: the task turns it into what its controllers follow;
+    3. for each of ``controls_per_decision`` control periods: ``world.step(controls())``,
+       then ``after_control_step()`` (the task's per-period bookkeeping; True ends the
+       decision early, e.g. on a collision), then ``on_control_step(self)`` if set;
+    4. ``measure()``: read the state the rest of the step judges (Frenet state, neighbours);
+    5. ``end_reason()``, ``reward(reason)``, ``observe()`` and ``info()``;
+    6. the episode is truncated (reason TIME_LIMIT) after ``max_decisions`` decisions.
+
+    :meth:`reset` draws the episode from ``seed`` through ``begin_episode(rng, route)``
+    and returns ``observe()``.
+    """
+
+    name: str = "task"
+    on_control_step: Callable[[TaskBase], None] | None = None
+    controls_per_decision: int = 1
+    max_decisions: int = 1
+
+    # --- what the learning side reads from the class, without building a world ------------
+
+    @classmethod
+    def policy_specs(cls, config) -> dict[str, ObservationSpec | ImageSpec]:
+        """The specs of ``policy_keys`` for ``config``, in that order."""
+        raise NotImplementedError
+
+    @classmethod
+    def action_count(cls, config) -> int:
+        """How many discrete actions the task takes with ``config``."""
+        return cls.num_actions
+
+    # --- the template -------------------------------------------------------------------
+
+    def reset(self, seed: int, route: int | None = None) -> dict[str, np.ndarray]:
+        """Start an episode drawn from ``seed`` (on ``route``, for the town-route tasks)."""
+        self._decisions_left = self.max_decisions
+        self.begin_episode(np.random.default_rng(seed), route)
+        return self.observe()
+
+    def step(self, action: int) -> StepResult:
+        """One decision; see the class docstring."""
+        self.check_action(action)
+        self.apply(int(action))
+        for _ in range(self.controls_per_decision):
+            self.world.step(self.controls())
+            stop = self.after_control_step()
+            if self.on_control_step is not None:
+                self.on_control_step(self)
+            if stop:
+                break
+        self._decisions_left -= 1
+        self.measure()
+        reason = self.end_reason()
+        reward, terms = self.reward(reason)
+        truncated = reason == RUNNING and self._decisions_left <= 0
+        observations = self.observe()
+        info = {"reason": TIME_LIMIT if truncated else reason, **self.info()}
+        return StepResult(observations, float(reward), reason != RUNNING, truncated, terms, info)
+
+    def check_action(self, action) -> None:
+        if not (isinstance(action, (int, np.integer)) and 0 <= action < self.num_actions):
+            raise ValueError(f"{self.name} action must be an integer in [0, {self.num_actions - 1}], got {action!r}")
+
+    # --- the parts a task supplies ------------------------------------------------------
+
+    def begin_episode(self, rng: np.random.Generator, route: int | None) -> None:
+        """Place the ego and whatever the episode needs, drawing from ``rng``."""
+        raise NotImplementedError
+
+    def apply(self, action: int) -> None:
+        """Take up a checked ``action`` for the coming decision."""
+        raise NotImplementedError
+
+    def controls(self):
+        """The :class:`~mjdrive.vehicle.Controls` for the next control period."""
+        raise NotImplementedError
+
+    def after_control_step(self) -> bool:
+        """Bookkeeping after each control period; True ends the decision now (default: a collision)."""
+        return self.world.contacts.collided
+
+    def measure(self) -> None:
+        """Read, once per decision, the state that the reason, reward, observation and info judge."""
+
+    def end_reason(self) -> int:
+        """Why the episode ends now (RUNNING: it goes on); the time limit is the template's."""
+        raise NotImplementedError
+
+    def reward(self, reason: int) -> tuple[float, dict[str, float]]:
+        """(reward, its named terms) of the decision that ended in ``reason``."""
+        raise NotImplementedError
+
+    def observe(self) -> dict[str, np.ndarray]:
+        """Every entry of ``observation_specs`` now (cameras render here, when the task has them)."""
+        raise NotImplementedError
+
+    def info(self) -> dict[str, float]:
+        """The ``info_keys`` other than ``reason``, as floats."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        rig = getattr(self, "rig", None)
+        if rig is not None:
+            rig.close()
+
+
+def reject_route(task: TaskBase, route: int | None) -> None:
+    """Tasks without town routes take no ``route``."""
+    if route is not None:
+        raise ValueError(f"the {task.name} task has no routes to choose, got route={route!r}")
+
+
+def summed(terms: dict[str, float]) -> tuple[float, dict[str, float]]:
+    """(sum of ``terms``, ``terms``): the reward of a task whose reward is the sum of its terms."""
+    return float(sum(terms.values())), terms
+
+
+def decisions_in(seconds: float, decision_period: float) -> int:
+    """Whole decisions in ``seconds`` (at least one)."""
+    return max(1, int(round(seconds / decision_period)))
 
 
 def observation_vector(spec: ObservationSpec, values: dict[str, float]) -> np.ndarray:
@@ -101,8 +242,3 @@ def start_on_route(world, rng: np.random.Generator, routes, random_start: bool, 
     speed = rng.uniform(0.0, max_speed) if random_start else 0.0
     world.reset(route, s=s, speed=speed, seed=int(rng.integers(2**31)))
     return s, speed
-
-
-def policy_keys(task) -> tuple[str, ...]:
-    """The observation entries ``task``'s policy reads, its ``observation_key`` first."""
-    return tuple(getattr(task, "policy_keys", (task.observation_key,)))

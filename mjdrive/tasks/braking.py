@@ -29,10 +29,12 @@ from mjdrive.tasks.base import (
     COLLISION,
     RUNNING,
     STOPPED,
-    TIME_LIMIT,
     ObservationSpec,
-    StepResult,
+    TaskBase,
+    decisions_in,
     observation_vector,
+    reject_route,
+    summed,
 )
 from mjdrive.world import World
 
@@ -91,29 +93,45 @@ def braking_observation_spec(perception: PerceptionConfig) -> ObservationSpec:
     return ObservationSpec(("d_obs", "v", "coll"), (0.0, 0.0, 0.0), (perception.max_range, 40.0, 1.0))
 
 
-class BrakingTask:
+class BrakingTask(TaskBase):
     """One world of the braking task; see the module docstring."""
 
-    observation_key = OBSERVATION_KEY  # what its policy reads
-    info_keys = ("reason", "speed", "d_obs", "gap_true")
+    name = "braking"
+    observation_key = OBSERVATION_KEY
+    policy_keys = (OBSERVATION_KEY,)
+    info_keys = ("reason", "speed", "d_obs", "gap_true", "time")
     num_actions = len(BRAKING_ACTIONS)
 
     def __init__(self, config: BrakingConfig | None = None):
         self.config = config or BrakingConfig()
         self.config.validate()
-        self.observation_specs = {OBSERVATION_KEY: braking_observation_spec(self.config.perception)}
+        self.observation_specs = self.policy_specs(self.config)
         self.world = World("highway", mocap_cars=1)
         self.rig = None if self.config.ground_truth else SensorRig(self.world, self.config.sensors)
-        self._steps_left = 0
-        self._repeat = int(round(self.config.decision_period / self.world.control_period))
-        if self._repeat < 1 or abs(self._repeat * self.world.control_period - self.config.decision_period) > 1e-9:
+        self.controls_per_decision = int(round(self.config.decision_period / self.world.control_period))
+        if self.controls_per_decision < 1 or abs(self.controls_per_decision * self.world.control_period
+                                                 - self.config.decision_period) > 1e-9:
             raise ValueError(f"BrakingConfig.decision_period must be a positive multiple of the control period "
                              f"{self.world.control_period} s, got {self.config.decision_period}")
+        self.max_decisions = decisions_in(self.config.max_seconds, self.config.decision_period)
+        self._action = 0
+        self._terms: dict[str, float] = {}
+        self._reason = RUNNING
+        self._collided = False
+        self._ego: EgoState | None = None
+        self._gap = 0.0
+        self._d_obs = 0.0
 
-    def reset(self, seed: int) -> dict[str, np.ndarray]:
-        """Place the ego and the parked car from ``seed``; returns the first observations."""
+    @classmethod
+    def policy_specs(cls, config: BrakingConfig) -> dict[str, ObservationSpec]:
+        return {OBSERVATION_KEY: braking_observation_spec(config.perception)}
+
+    # --- episodes -----------------------------------------------------------------------
+
+    def begin_episode(self, rng: np.random.Generator, route: int | None) -> None:
+        """Place the ego and the parked car."""
+        reject_route(self, route)
         cfg, world = self.config, self.world
-        rng = np.random.default_rng(seed)
         s = rng.uniform(*cfg.start_s)
         speed = rng.uniform(*cfg.start_speed)
         world.reset(cfg.lane, s=s, speed=speed)
@@ -123,57 +141,57 @@ class BrakingTask:
         obstacle_s = s + world.ego_front + gap + rear
         world.set_mocap_poses(np.array([world.route.start_pose(obstacle_s)]), np.array([True]))
         mujoco.mj_forward(world.model, world.data)
-        self._steps_left = int(round(cfg.max_seconds / world.control_period))
-        ego = self._ego()
-        return self._observe(ego, self._true_gap(ego), collided=False)[0]
+        self._collided = False
+        self._read_gap()
 
-    def step(self, action: int) -> StepResult:
-        """Brake (0) or drive (1) for ``decision_period``."""
-        if not (isinstance(action, (int, np.integer)) and 0 <= action < self.num_actions):
-            raise ValueError(f"braking action must be 0 (brake) or 1 (drive), got {action!r}")
+    # --- one decision: brake (0) or drive (1), held for decision_period ---------------
+
+    def apply(self, action: int) -> None:
+        self._action = action
+        self._terms = {"stall": 0.0, "stop": 0.0, "collision": 0.0}
+
+    def controls(self):
+        speed = self.world.car.speed(self.world.data)
+        return table_controls(BRAKING_ACTIONS[self._action], speed, self.config.actions)
+
+    def after_control_step(self) -> bool:
+        """Rewards add up over the periods a decision lasts; it ends early on standing or a collision."""
         cfg, world = self.config, self.world
-        terms = {"stall": 0.0, "stop": 0.0, "collision": 0.0}
-        for _ in range(self._repeat):  # the action is held for decision_period; rewards add up
-            speed = world.car.speed(world.data)
-            world.step(table_controls(BRAKING_ACTIONS[action], speed, cfg.actions))
-            self._steps_left -= 1
-            collided = world.contacts.collided
-            ego = self._ego()
-            gap = self._true_gap(ego)
-            speed = world.car.speed(world.data)
-            terms["stall"] += cfg.stall_penalty * float(speed < cfg.slow_speed and gap > cfg.far_distance)
-            # Standing near the car: without touching it (a car pressed against it stands at gap 0).
-            terms["stop"] += cfg.stop_reward * float(speed < cfg.stopped_speed and gap < cfg.near_distance
-                                                      and not collided)
-            terms["collision"] += cfg.collision_penalty * float(collided)
-            reason = COLLISION if collided else STOPPED if terms["stop"] else RUNNING
-            if reason != RUNNING or self._steps_left <= 0:
-                break
-        observations, d_obs = self._observe(ego, gap, collided)
-        truncated = reason == RUNNING and self._steps_left <= 0
-        if truncated:
-            reason = TIME_LIMIT
-        return StepResult(observations, float(sum(terms.values())), reason in (COLLISION, STOPPED), truncated,
-                          terms, {"reason": reason, "speed": speed, "d_obs": d_obs, "gap_true": gap})
+        self._collided = world.contacts.collided
+        self._read_gap()
+        gap, speed = self._gap, world.car.speed(world.data)
+        self._terms["stall"] += cfg.stall_penalty * float(speed < cfg.slow_speed and gap > cfg.far_distance)
+        # Standing near the car: without touching it (a car pressed against it stands at gap 0).
+        self._terms["stop"] += cfg.stop_reward * float(speed < cfg.stopped_speed and gap < cfg.near_distance
+                                                        and not self._collided)
+        self._terms["collision"] += cfg.collision_penalty * float(self._collided)
+        self._reason = COLLISION if self._collided else STOPPED if self._terms["stop"] else RUNNING
+        return self._reason != RUNNING
 
-    def _ego(self) -> EgoState:
-        self.world.frenet()  # tracks progress, which perception's corridor starts from
-        return EgoState.of(self.world)
-
-    def _true_gap(self, ego: EgoState) -> float:
-        """The gap (m) from the bumper to the parked car, from the poses: what the reward judges."""
+    def _read_gap(self) -> None:
+        """The ego's state and the true gap (m) from the bumper to the parked car, from the poses:
+        what the reward judges."""
         world = self.world
-        return ground_truth_d_obs(world.network, ego, world.traffic_footprints(), self.config.perception)
+        world.frenet()  # tracks progress, which perception's corridor starts from
+        self._ego = EgoState.of(world)
+        self._gap = ground_truth_d_obs(world.network, self._ego, world.traffic_footprints(), self.config.perception)
 
-    def _observe(self, ego: EgoState, gap: float, collided: bool):
-        """(observations, d_obs m): d_obs perceived from the rendered images, or the true ``gap``
-        with ``ground_truth``."""
+    def end_reason(self) -> int:
+        return self._reason
+
+    def reward(self, reason: int) -> tuple[float, dict[str, float]]:
+        return summed(self._terms)
+
+    def observe(self) -> dict[str, np.ndarray]:
+        """[d_obs, v, coll]: d_obs perceived from the rendered images, or the true gap with
+        ``ground_truth``."""
         world = self.world
-        d_obs = gap if self.rig is None else perceive(self.rig.render(), world.network, ego,
-                                                      self.config.perception).d_obs
-        values = {"d_obs": d_obs, "v": world.car.speed(world.data), "coll": float(collided)}
-        return {OBSERVATION_KEY: observation_vector(self.observation_specs[OBSERVATION_KEY], values)}, d_obs
+        self._d_obs = self._gap if self.rig is None else perceive(self.rig.render(), world.network, self._ego,
+                                                                  self.config.perception).d_obs
+        values = {"d_obs": self._d_obs, "v": world.car.speed(world.data), "coll": float(self._collided)}
+        return {OBSERVATION_KEY: observation_vector(self.observation_specs[OBSERVATION_KEY], values)}
 
-    def close(self) -> None:
-        if self.rig is not None:
-            self.rig.close()
+    def info(self) -> dict[str, float]:
+        world = self.world
+        return {"speed": world.car.speed(world.data), "d_obs": self._d_obs, "gap_true": self._gap,
+                "time": world.time}

@@ -14,11 +14,11 @@ small beside the returns for DQN to keep the car within 0.5 m of the centre.
 
 The policy cannot see other road users, so during training a rule brakes for
 them (``brake_for_traffic``: the gap to the car or red stop line ahead, from
-the traffic model), standing in for the braking policy of the supervisor. With
-``obstacle_sensing`` the task also renders the front camera and emits the
-braking task's observation [d_obs, v, coll], d_obs from perception (or from a
-red stop line ahead, whichever is closer): that is the supervisor's task, and
-it takes all six Table I actions (``all_actions``).
+the traffic model), standing in for the braking policy of the supervisor.
+:class:`SupervisorTask` is the same drive with the front camera on: it also
+emits the braking task's observation [d_obs, v, coll], d_obs from perception
+(or from a red stop line ahead, whichever is closer), takes all six Table I
+actions, and no rule brakes for it.
 
 Episodes end (terminated) on a collision, at the route's end, or off the road,
 and are truncated at ``max_seconds``.
@@ -26,7 +26,7 @@ and are truncated at ``max_seconds``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -49,11 +49,12 @@ from mjdrive.tasks.base import (
     COMPLETED,
     OFF_ROAD,
     RUNNING,
-    TIME_LIMIT,
     ObservationSpec,
-    StepResult,
+    TaskBase,
+    decisions_in,
     observation_vector,
     start_on_route,
+    summed,
 )
 from mjdrive.tasks.braking import OBSERVATION_KEY as BRAKING_KEY
 from mjdrive.tasks.braking import braking_observation_spec
@@ -88,8 +89,6 @@ class DrivingConfig:
     heading_preview: float = 3.0         # m ahead of the car's projection on the route
     brake_for_traffic: bool = True       # a rule brakes for the car or red light ahead (training)
     brake_headway: float = 6.0           # m: the rule's standstill gap, plus v^2 / (2 * 3 m/s^2)
-    obstacle_sensing: bool = False       # render the camera and emit the braking observation
-    all_actions: bool = False            # act in all six Table I actions (the supervisor's task)
     scenery_seed: int = 0
     actions: ActionConfig = field(default_factory=ActionConfig)
     guide: FollowerConfig = field(default_factory=FollowerConfig)
@@ -112,78 +111,108 @@ class DrivingConfig:
         self.perception.validate()
 
 
-class DrivingTask:
+class DrivingTask(TaskBase):
     """One world of the driving task; see the module docstring."""
 
-    observation_key = OBSERVATION_KEY  # what its policy reads
+    name = "driving"
+    observation_key = OBSERVATION_KEY
+    policy_keys = (OBSERVATION_KEY,)
     info_keys = ("reason", "speed", "d", "phi", "s", "x", "y", "guide_action", "braked")
+    actions = DRIVING_ACTIONS            # the Table I rows the actions index
+    senses_obstacles = False             # render the camera and emit the braking observation
 
     def __init__(self, config: DrivingConfig | None = None):
-        self.config = cfg = config or DrivingConfig()
+        self.config = cfg = config or self._default_config()
         cfg.validate()
-        names = ("coll", "d", "phi") + (("v",) if cfg.observe_speed else ())
-        n = len(names)
-        self.observation_specs = {OBSERVATION_KEY: ObservationSpec(
-            names, (0.0, -10.0, -np.pi, 0.0)[:n], (1.0, 10.0, np.pi, 40.0)[:n])}
-        if cfg.obstacle_sensing:
-            self.observation_specs[BRAKING_KEY] = braking_observation_spec(cfg.perception)
-        self.actions = tuple(range(len(TABLE_I))) if cfg.all_actions else DRIVING_ACTIONS
+        self.observation_specs = self.policy_specs(cfg)
         self.num_actions = len(self.actions)
         traffic = None
         if cfg.traffic or cfg.pedestrians:
             traffic = TownTrafficConfig(vehicles=cfg.traffic, pedestrians=PedestrianConfig(count=cfg.pedestrians))
         self.world = World("town", traffic=traffic, scene_config=SceneConfig(seed=cfg.scenery_seed))
-        self.rig = SensorRig(self.world, cfg.sensors) if cfg.obstacle_sensing else None
+        self.rig = SensorRig(self.world, cfg.sensors) if self.senses_obstacles else None
+        self.max_decisions = decisions_in(cfg.max_seconds, self.world.control_period)
         self._driving_steers = np.array([action_steer(a, cfg.actions) for a in DRIVING_ACTIONS])
         self._guide: PurePursuit | None = None
-        self._steps_left = 0
+        self._step: dict = {}
+        self._collided = False
+        self._state = None
+        self._pose = None
+
+    @staticmethod
+    def _default_config() -> DrivingConfig:
+        return DrivingConfig()
+
+    @classmethod
+    def policy_specs(cls, config: DrivingConfig) -> dict[str, ObservationSpec]:
+        names = ("coll", "d", "phi") + (("v",) if config.observe_speed else ())
+        n = len(names)
+        return {OBSERVATION_KEY: ObservationSpec(names, (0.0, -10.0, -np.pi, 0.0)[:n], (1.0, 10.0, np.pi, 40.0)[:n])}
+
+    @classmethod
+    def action_count(cls, config) -> int:
+        return len(cls.actions)
 
     # --- episodes ---------------------------------------------------------------------
 
-    def reset(self, seed: int, route: int | None = None) -> dict[str, np.ndarray]:
-        """Start an episode from ``seed`` on ``route`` (default: drawn from ``config.routes``)."""
+    def begin_episode(self, rng: np.random.Generator, route: int | None) -> None:
+        """On ``route`` (default: drawn from ``config.routes``)."""
         cfg, world = self.config, self.world
-        start_on_route(world, np.random.default_rng(seed), cfg.routes, cfg.random_start, cfg.actions.speed_limit, route)
+        start_on_route(world, rng, cfg.routes, cfg.random_start, cfg.actions.speed_limit, route)
         self._guide = PurePursuit(world.route, world.car.params, cfg.guide)
-        self._steps_left = int(round(cfg.max_seconds / world.control_period))
-        return self._observe(collided=False)[0]
+        self._collided = False
+        self.measure()
 
-    def step(self, action: int) -> StepResult:
-        """Apply action ``action`` (an index into ``self.actions``) for one control period."""
-        if not (isinstance(action, (int, np.integer)) and 0 <= action < self.num_actions):
-            raise ValueError(f"driving action must be an integer in [0, {self.num_actions - 1}], got {action!r}")
+    # --- one decision: a Table I action for one control period -------------------------
+
+    def apply(self, action: int) -> None:
         cfg, world = self.config, self.world
         speed = world.car.speed(world.data)
         guide = self.guide_action()
         table_index = self.actions[action]
         braked = cfg.brake_for_traffic and self._traffic_ahead(speed)
-        world.step(table_controls(BRAKE if braked else table_index, speed, cfg.actions))
-        self._steps_left -= 1
-        collided = world.contacts.collided
-        observations, state, pose = self._observe(collided)
-        d, phi = float(state.d[0]), float(state.phi[0])
-        agreement = float(table_index == DRIVING_ACTIONS[guide])
-        terms = {
+        self._step = {"guide": guide, "table_index": table_index, "braked": braked,
+                      "controls": table_controls(BRAKE if braked else table_index, speed, cfg.actions)}
+
+    def controls(self):
+        return self._step["controls"]
+
+    def after_control_step(self) -> bool:
+        self._collided = self.world.contacts.collided
+        return self._collided
+
+    def measure(self) -> None:
+        self._state = self.world.frenet()
+        self._pose = self.world.car.pose(self.world.data)
+
+    def end_reason(self) -> int:
+        cfg, state = self.config, self._state
+        if self._collided:
+            return COLLISION
+        if state.s[0] >= self.world.route.length - 2.0:
+            return COMPLETED
+        if abs(float(state.d[0])) > cfg.lost_distance or not bool(state.on_road[0]):
+            return OFF_ROAD
+        return RUNNING
+
+    def reward(self, reason: int) -> tuple[float, dict[str, float]]:
+        """Seed 000 eq. 5."""
+        cfg = self.config
+        d, phi = float(self._state.d[0]), float(self._state.phi[0])
+        agreement = float(self._step["table_index"] == DRIVING_ACTIONS[self._step["guide"]])
+        return summed({
             "guide": cfg.guide_reward * agreement,
             "lane": cfg.lane_penalty * float(abs(d) > cfg.lane_distance),
             "wrong_way": cfg.wrong_way_penalty * float(abs(d) > cfg.wrong_way_distance
                                                        and abs(phi) > cfg.wrong_way_angle),
-            "collision": cfg.collision_penalty * float(collided),
-        }
-        if collided:
-            reason = COLLISION
-        elif state.s[0] >= world.route.length - 2.0:
-            reason = COMPLETED
-        elif abs(d) > cfg.lost_distance or not bool(state.on_road[0]):
-            reason = OFF_ROAD
-        else:
-            reason = RUNNING
-        truncated = reason == RUNNING and self._steps_left <= 0
-        x, y, _ = pose
-        info = {"reason": TIME_LIMIT if truncated else reason, "speed": world.car.speed(world.data),
-                "d": d, "phi": phi, "s": float(state.s[0]), "x": x, "y": y,
-                "guide_action": guide, "braked": float(braked)}
-        return StepResult(observations, float(sum(terms.values())), reason != RUNNING, truncated, terms, info)
+            "collision": cfg.collision_penalty * float(self._collided),
+        })
+
+    def info(self) -> dict[str, float]:
+        state, (x, y, _) = self._state, self._pose
+        return {"speed": self.world.car.speed(self.world.data), "d": float(state.d[0]), "phi": float(state.phi[0]),
+                "s": float(state.s[0]), "x": x, "y": y, "guide_action": self._step["guide"],
+                "braked": float(self._step["braked"])}
 
     def guide_action(self) -> int:
         """pi_sub now: the driving action (index into DRIVING_ACTIONS) whose steer is nearest
@@ -202,21 +231,13 @@ class DrivingTask:
         gap = traffic.ego_leader[0]
         return gap < self.config.brake_headway + speed ** 2 / (2.0 * 3.0)
 
-    def _observe(self, collided: bool):
-        """(observations, Frenet state, pose [x, y, yaw]) now."""
-        world, cfg = self.world, self.config
-        state = world.frenet()
-        ego = EgoState.of(world)
+    def observe(self) -> dict[str, np.ndarray]:
+        """[coll, d, phi] (and v), phi at the waypoint ``heading_preview`` ahead."""
+        world = self.world
         speed = world.car.speed(world.data)
-        values = {"coll": float(collided), "d": state.d[0], "phi": self._waypoint_phi(state, ego.pose[2]), "v": speed}
-        observations = {OBSERVATION_KEY: observation_vector(self.observation_specs[OBSERVATION_KEY], values)}
-        if self.rig is not None:
-            d_obs = perceive(self.rig.render(), world.network, ego, cfg.perception).d_obs
-            if world.traffic is not None:
-                d_obs = min(d_obs, world.traffic.ego_stop_line())
-            observations[BRAKING_KEY] = observation_vector(
-                self.observation_specs[BRAKING_KEY], {"d_obs": d_obs, "v": speed, "coll": float(collided)})
-        return observations, state, ego.pose
+        values = {"coll": float(self._collided), "d": self._state.d[0],
+                  "phi": self._waypoint_phi(self._state, self._pose[2]), "v": speed}
+        return {OBSERVATION_KEY: observation_vector(self.observation_specs[OBSERVATION_KEY], values)}
 
     def _waypoint_phi(self, state, yaw: float) -> float:
         """``yaw`` (rad) minus the route's heading ``heading_preview`` m ahead (rad, wrapped)."""
@@ -224,6 +245,63 @@ class DrivingTask:
         s = min(float(state.s[0]) + self.config.heading_preview, route.length)
         return float(wrap_angle(yaw - route.path.heading(np.array([s]))[0]))
 
-    def close(self) -> None:
-        if self.rig is not None:
-            self.rig.close()
+
+@dataclass(frozen=True)
+class SupervisorConfig(DrivingConfig):
+    """The supervisor's town drive (seed 000 Table 3): every route from its start, among 20 cars and
+    30 pedestrians, for up to 240 s, with no rule braking (the braking policy does)."""
+
+    random_start: bool = False
+    traffic: int = 20
+    pedestrians: int = 30
+    max_seconds: float = 240.0
+    brake_for_traffic: bool = False
+
+    @classmethod
+    def deploying(cls, trained: DrivingConfig, **changes) -> SupervisorConfig:
+        """The supervisor's drive for a driving policy trained in ``trained`` (its observation and
+        action settings kept), with the supervisor's defaults and then ``changes``."""
+        shared = {f.name: getattr(trained, f.name) for f in fields(DrivingConfig)}
+        own = {f.name: f.default for f in fields(cls) if f.name in _SUPERVISOR_DEFAULTS}
+        return cls(**{**shared, **own, **changes})
+
+
+_SUPERVISOR_DEFAULTS = ("random_start", "traffic", "pedestrians", "max_seconds", "brake_for_traffic")
+
+
+class SupervisorTask(DrivingTask):
+    """Seed 000's combined architecture (Fig. 6) as a task: the driving task with the camera on.
+
+    It emits both policies' observations, the braking task's [d_obs, v, coll] (d_obs perceived
+    from the rendered images, or the red stop line ahead if closer) beside the driving one, and
+    takes all six Table I actions; the learning side's supervisor picks among them.
+    """
+
+    name = "supervisor"
+    policy_keys = (OBSERVATION_KEY, BRAKING_KEY)
+    info_keys = (*DrivingTask.info_keys, "d_obs")
+    actions = tuple(range(len(TABLE_I)))
+    senses_obstacles = True
+
+    @staticmethod
+    def _default_config() -> SupervisorConfig:
+        return SupervisorConfig()
+
+    @classmethod
+    def policy_specs(cls, config: DrivingConfig) -> dict[str, ObservationSpec]:
+        return {**super().policy_specs(config), BRAKING_KEY: braking_observation_spec(config.perception)}
+
+    def observe(self) -> dict[str, np.ndarray]:
+        observations = super().observe()
+        world, cfg = self.world, self.config
+        d_obs = perceive(self.rig.render(), world.network, EgoState.of(world), cfg.perception).d_obs
+        if world.traffic is not None:
+            d_obs = min(d_obs, world.traffic.ego_stop_line())
+        self._d_obs = d_obs
+        observations[BRAKING_KEY] = observation_vector(
+            self.observation_specs[BRAKING_KEY],
+            {"d_obs": d_obs, "v": world.car.speed(world.data), "coll": float(self._collided)})
+        return observations
+
+    def info(self) -> dict[str, float]:
+        return {**super().info(), "d_obs": self._d_obs}

@@ -22,7 +22,8 @@ change: a reward for any change pays for zig-zagging).
 Episodes end (terminated) on a collision or off the road, and are truncated at
 ``seconds``; a truncated episode is a success (40 s without a crash).
 :class:`MetaActionTask` holds what this task and seed 004's
-(:mod:`mjdrive.tasks.multilane`) share.
+(:mod:`mjdrive.tasks.multilane`) share. A film or rule sees every control
+period through ``on_control_step``.
 """
 
 from __future__ import annotations
@@ -38,9 +39,10 @@ from mjdrive.tasks.base import (
     COLLISION,
     OFF_ROAD,
     RUNNING,
-    TIME_LIMIT,
     ObservationSpec,
-    StepResult,
+    TaskBase,
+    decisions_in,
+    reject_route,
 )
 from mjdrive.tasks.meta_actions import META_ACTIONS, MetaActionConfig, MetaActionDriver
 from mjdrive.tasks.neighbours import (
@@ -58,7 +60,7 @@ from mjdrive.world import World
 OBSERVATION_KEY = "highway_observation"
 LEADER_KEY = "leader"
 """[gap (m), ego speed (m/s), leader speed (m/s)] of the car ahead in the ego's lane: what a
-rule-based safety layer reads (``agents.safety``), beside any policy's own observation."""
+rule-based collision-avoidance layer reads (``agents.rules.avoidance``), beside any policy's own observation."""
 LEADER_RANGE = 200.0  # m: the leader gap reads this when nobody is ahead
 
 
@@ -151,12 +153,11 @@ class HighwayTaskConfig:
                                     mobil=self.mobil)
 
 
-class MetaActionTask:
+class MetaActionTask(TaskBase):
     """A highway world driven by meta-actions: what seed 002's and seed 004's tasks share.
 
-    Subclasses give ``observation_key``, ``observation_specs`` (theirs and :data:`LEADER_KEY`),
-    :meth:`_observe` and :meth:`_reward`. ``on_control_step``, when set, is called after
-    every control period (a film takes its frames there).
+    Subclasses give ``name``, ``observation_key``, :meth:`policy_spec`, :meth:`_observe` and
+    :meth:`reward`; the observations are theirs and :data:`LEADER_KEY`.
     """
 
     observation_key = OBSERVATION_KEY
@@ -166,6 +167,7 @@ class MetaActionTask:
     def __init__(self, config, traffic: HighwayTrafficConfig):
         """``config``: a validated task config; ``traffic``: the traffic it asks for."""
         self.config = cfg = config
+        self.observation_specs = {self.observation_key: self.policy_spec(cfg), LEADER_KEY: leader_spec()}
         network = make_highway(HighwayConfig(num_lanes=cfg.lanes, length=cfg.road_length))
         self.world = World(network, control_period=cfg.control_period, traffic=traffic,
                            scene_config=SceneConfig(seed=cfg.scenery_seed))
@@ -173,58 +175,70 @@ class MetaActionTask:
         self.lane_width = float(network.lanes[0].width)
         self.car_length = self.world.traffic.length
         self.driver = MetaActionDriver(network.reference, self.offsets, self.world.car.params, cfg.actions)
-        self._controls_per_decision = int(round(cfg.decision_period / self.world.control_period))
-        self.on_control_step = None
+        self.controls_per_decision = int(round(cfg.decision_period / self.world.control_period))
+        self.max_decisions = decisions_in(cfg.seconds, cfg.decision_period)
         self.ego: RoadState | None = None
         self.others: RoadState | None = None
         self._previous_speed, self._previous_time = 0.0, 0.0
         self.accel = 0.0  # m/s^2 over the last decision
         self._leader = (LEADER_RANGE, 0.0)
+        self._decision: dict = {}
+
+    @classmethod
+    def policy_spec(cls, config) -> ObservationSpec:
+        """The policy's observation for ``config``, known without building a world."""
+        raise NotImplementedError
+
+    @classmethod
+    def policy_specs(cls, config) -> dict[str, ObservationSpec]:
+        return {cls.observation_key: cls.policy_spec(config)}
 
     # --- episodes -----------------------------------------------------------------------
 
-    def reset(self, seed: int) -> dict[str, np.ndarray]:
+    def begin_episode(self, rng: np.random.Generator, route: int | None) -> None:
+        reject_route(self, route)
         cfg, world = self.config, self.world
-        rng = np.random.default_rng(seed)
         world.traffic.set_vehicles(self._vehicles(rng))
         lane = int(rng.integers(cfg.lanes)) if cfg.start_lane < 0 else cfg.start_lane
         world.reset(lane, s=cfg.start_s, speed=cfg.start_speed, seed=int(rng.integers(2**31)))
         self.driver.reset(lane, cfg.start_speed)
         self._previous_speed, self._previous_time = cfg.start_speed, 0.0
-        self._measure()
-        return self._observations()
+        self.measure()
 
     def _vehicles(self, rng) -> int:
         return int(rng.choice(self.config.vehicles))
 
-    def step(self, action: int) -> StepResult:
-        """Apply meta-action ``action`` and drive one decision period (or until a collision)."""
-        cfg, world = self.config, self.world
-        before, gap_before = self.ego, self.leader()[0]
-        applied = self.driver.act(action)
-        collided = False
-        for _ in range(self._controls_per_decision):
-            pose, speed = world.car.pose(world.data), world.car.speed(world.data)
-            world.step(self.driver.controls(pose, speed, world.control_period))
-            if self.on_control_step is not None:
-                self.on_control_step(self)
-            if world.contacts.collided:
-                collided = True
-                break
-        self._measure()
-        ego = self.ego
-        off_road = abs(float(ego.d[0])) > 0.5 * cfg.lanes * self.lane_width + 1.0
-        crossed = int(ego.lane[0]) != int(before.lane[0])
-        reward, terms = self._reward(collided, crossed and self.leader()[0] > gap_before)
-        reason = COLLISION if collided else OFF_ROAD if off_road else RUNNING
-        truncated = reason == RUNNING and world.time >= cfg.seconds - 1e-6
-        x, y, _ = world.car.pose(world.data)
-        info = {"reason": TIME_LIMIT if truncated else reason, "speed": float(ego.speed[0]),
-                "lane": float(ego.lane[0]), "time": world.time, "s": float(ego.s[0]), "x": x, "y": y,
-                "gap": self.leader()[0], "target_speed": self.driver.target_speed, "applied": float(applied)}
-        return StepResult(self._observations(), reward, reason != RUNNING, truncated, terms, info)
+    # --- one decision: a meta-action, carried out at the control rate -----------------
 
-    def _measure(self) -> None:
+    def apply(self, action: int) -> None:
+        self._decision = {"before": self.ego, "gap_before": self.leader()[0], "applied": self.driver.act(action),
+                          "collided": False}
+
+    def controls(self):
+        world = self.world
+        return self.driver.controls(world.car.pose(world.data), world.car.speed(world.data), world.control_period)
+
+    def after_control_step(self) -> bool:
+        self._decision["collided"] = self.world.contacts.collided
+        return self._decision["collided"]
+
+    def end_reason(self) -> int:
+        off_road = abs(float(self.ego.d[0])) > 0.5 * self.config.lanes * self.lane_width + 1.0
+        return COLLISION if self._decision["collided"] else OFF_ROAD if off_road else RUNNING
+
+    def _overtook(self) -> bool:
+        """The ego crossed into another lane during the decision, where the gap ahead is longer."""
+        crossed = int(self.ego.lane[0]) != int(self._decision["before"].lane[0])
+        return crossed and self.leader()[0] > self._decision["gap_before"]
+
+    def info(self) -> dict[str, float]:
+        world, ego = self.world, self.ego
+        x, y, _ = world.car.pose(world.data)
+        return {"speed": float(ego.speed[0]), "lane": float(ego.lane[0]), "time": world.time, "s": float(ego.s[0]),
+                "x": x, "y": y, "gap": self.leader()[0], "target_speed": self.driver.target_speed,
+                "applied": float(self._decision["applied"])}
+
+    def measure(self) -> None:
         """Read the ego's and the traffic's road state, and the ego's acceleration since the last read."""
         world = self.world
         self.ego = ego_road_state(world, self.offsets)
@@ -240,7 +254,7 @@ class MetaActionTask:
         LEADER_RANGE."""
         return self._leader
 
-    def _observations(self) -> dict[str, np.ndarray]:
+    def observe(self) -> dict[str, np.ndarray]:
         gap, leader_speed = self.leader()
         spec = self.observation_specs[LEADER_KEY]
         vector = np.array([gap, float(self.ego.speed[0]), leader_speed])
@@ -250,24 +264,22 @@ class MetaActionTask:
     def _observe(self) -> np.ndarray:
         raise NotImplementedError
 
-    def _reward(self, collided: bool, overtook: bool) -> tuple[float, dict[str, float]]:
-        raise NotImplementedError
-
-    def close(self) -> None:
-        pass
 
 
 class HighwayTask(MetaActionTask):
     """Seed 002's task; see the module docstring."""
 
+    name = "highway"
+    observation_key = OBSERVATION_KEY
+    policy_keys = (OBSERVATION_KEY,)
+
     def __init__(self, config: HighwayTaskConfig | None = None):
         config = config or HighwayTaskConfig()
         config.validate()
         super().__init__(config, config.traffic())
-        self.observation_specs = {OBSERVATION_KEY: self.policy_spec(config), LEADER_KEY: leader_spec()}
 
-    @staticmethod
-    def policy_spec(config: HighwayTaskConfig) -> ObservationSpec:
+    @classmethod
+    def policy_spec(cls, config: HighwayTaskConfig) -> ObservationSpec:
         """The policy's observation for ``config``, known without building a world."""
         return kinematics_spec(config.observation, config.lanes, HighwayConfig().lane_width)
 
@@ -276,6 +288,7 @@ class HighwayTask(MetaActionTask):
         table = kinematics_table(self.ego, self.others, self.offsets, self.config.observation, self.car_length)
         return np.clip(table.ravel(), spec.low, spec.high).astype(np.float32)
 
-    def _reward(self, collided: bool, overtook: bool) -> tuple[float, dict[str, float]]:
-        return highway_reward(self.config.reward, collided, self.driver.target_lane, self.config.lanes,
-                              float(self.ego.speed[0]), overtook)
+    def reward(self, reason: int) -> tuple[float, dict[str, float]]:
+        """Seed 002 Table 2."""
+        return highway_reward(self.config.reward, self._decision["collided"], self.driver.target_lane,
+                              self.config.lanes, float(self.ego.speed[0]), self._overtook())

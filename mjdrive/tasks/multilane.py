@@ -17,7 +17,7 @@ and insertion runs through the ego's 100 s.
 Reward: seed 004 Table 1, its rows tried in order (each row is an "else"):
 see :func:`multilane_reward`. The paper does not give d_proximity; 20 m here.
 The collision-avoidance layer that seed 004 runs outside learning is on the
-learning side (``agents.safety``); it reads :data:`~mjdrive.tasks.highway.LEADER_KEY`.
+learning side (``agents.rules.avoidance``); it reads :data:`~mjdrive.tasks.highway.LEADER_KEY`.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import numpy as np
 
 from mjdrive.checks import check_interval, check_range
 from mjdrive.tasks.base import ObservationSpec
-from mjdrive.tasks.highway import LEADER_KEY, MetaActionTask, leader_spec
+from mjdrive.tasks.highway import MetaActionTask
 from mjdrive.tasks.meta_actions import MetaActionConfig
 from mjdrive.tasks.neighbours import surrounding, surrounding_spec
 from mjdrive.traffic import HighwayTrafficConfig, PoissonConfig
@@ -137,24 +137,25 @@ class MultilaneConfig:
 class MultilaneTask(MetaActionTask):
     """Seed 004's task; see the module docstring."""
 
+    name = "multilane"
     observation_key = OBSERVATION_KEY
+    policy_keys = (OBSERVATION_KEY,)
 
     def __init__(self, config: MultilaneConfig | None = None):
         config = config or MultilaneConfig()
         config.validate()
         super().__init__(config, config.traffic())
-        self.observation_specs = {OBSERVATION_KEY: self.policy_spec(config), LEADER_KEY: leader_spec()}
 
-    @staticmethod
-    def policy_spec(config: MultilaneConfig) -> ObservationSpec:
+    @classmethod
+    def policy_spec(cls, config: MultilaneConfig) -> ObservationSpec:
         """The policy's observation for ``config``, known without building a world."""
         return surrounding_spec(config.sensing_range, 40.0, config.lanes)
 
     def _vehicles(self, rng) -> int:
         return self.config.initial_vehicles
 
-    def _measure(self) -> None:
-        super()._measure()
+    def measure(self) -> None:
+        super().measure()
         self.six = surrounding(self.ego, self.others, self.config.lanes, self.config.sensing_range,
                                self.car_length)
         """Gap and speed of the six surrounding vehicles at the last read, (6, 2)."""
@@ -168,8 +169,9 @@ class MultilaneTask(MetaActionTask):
                                  [float(self.ego.speed[0]), self.accel, float(self._lane_from_right())]])
         return np.clip(vector, spec.low, spec.high).astype(np.float32)
 
-    def _reward(self, collided: bool, overtook: bool) -> tuple[float, dict[str, float]]:
+    def reward(self, reason: int) -> tuple[float, dict[str, float]]:
+        """Seed 004 Table 1: the first row that holds."""
         six = self.six
-        value, row = multilane_reward(self.config.reward, collided, float(self.ego.speed[0]), self.accel,
+        value, row = multilane_reward(self.config.reward, self._decision["collided"], float(self.ego.speed[0]), self.accel,
                                       self._lane_from_right(), self.config.lanes, six[0, 0], six[4, 0])
         return value, {"row": float(row)}

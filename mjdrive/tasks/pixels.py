@@ -36,12 +36,12 @@ from mjdrive.tasks.base import (
     COMPLETED,
     OFF_ROAD,
     RUNNING,
-    TIME_LIMIT,
     ImageSpec,
     ObservationSpec,
-    StepResult,
+    TaskBase,
     observation_vector,
     start_on_route,
+    summed,
 )
 from mjdrive.traffic import TownTrafficConfig
 from mjdrive.traffic.idm import IDMConfig, idm_acceleration
@@ -106,13 +106,13 @@ def steering_values(config: PixelConfig) -> np.ndarray:
     return np.linspace(-config.max_steer, config.max_steer, config.steering_bins)
 
 
-class PixelTask:
+class PixelTask(TaskBase):
     """One world of the camera steering task; see the module docstring."""
 
+    name = "pixels"
     observation_key = OBSERVATION_KEY
     policy_keys = (OBSERVATION_KEY, SPEED_KEY)  # the image, then the speed
     info_keys = ("reason", "speed", "d", "phi", "s", "x", "y", "steer")
-    on_control_step = None  # called with the task after each 20 Hz control period (films)
 
     def __init__(self, config: PixelConfig | None = None):
         self.config = cfg = config or PixelConfig()
@@ -126,21 +126,28 @@ class PixelTask:
                            scene_config=SceneConfig(seed=cfg.scenery_seed))
         self.rig = SensorRig(self.world, sensors)
         self.speed_pid = SpeedPID(cfg.speed_control)
-        self._steps_left = 0
+        self.controls_per_decision = cfg.action_repeat
+        self.max_decisions = cfg.max_steps
+        self._steer = 0.0
+        self._collided = False
+        self._state = None
 
-    @staticmethod
-    def policy_specs(config: PixelConfig) -> dict:
+    @classmethod
+    def policy_specs(cls, config: PixelConfig) -> dict:
         """The policy's inputs from the config alone: the image and the speed."""
         size = config.image_size
         return {OBSERVATION_KEY: ImageSpec((1, size, size)),
                 SPEED_KEY: ObservationSpec(("v",), (0.0,), (config.max_speed,))}
 
+    @classmethod
+    def action_count(cls, config: PixelConfig) -> int:
+        return config.steering_bins
+
     # --- episodes ---------------------------------------------------------------------
 
-    def reset(self, seed: int, route: int | None = None) -> dict[str, np.ndarray]:
-        """Start an episode from ``seed`` on ``route`` (default: drawn from ``config.routes``)."""
+    def begin_episode(self, rng: np.random.Generator, route: int | None) -> None:
+        """On ``route`` (default: drawn from ``config.routes``), off the lane centre with ``random_start``."""
         cfg, world = self.config, self.world
-        rng = np.random.default_rng(seed)
         s, speed = start_on_route(world, rng, cfg.routes, cfg.random_start, cfg.target_speed, route)
         if cfg.random_start:  # off the centre line, so the policy meets corrections from the start
             x, y, yaw = world.route.start_pose(s)
@@ -149,51 +156,56 @@ class PixelTask:
             world.car.place(world.data, x - offset * np.sin(yaw), y + offset * np.cos(yaw), yaw + turn, speed)
         self.rig.reset()
         self.speed_pid.reset()
-        self._steps_left = cfg.max_steps
-        return self.observe()
 
-    def step(self, action: int) -> StepResult:
-        """Steer with bin ``action`` (0 = full left, steering_bins - 1 = full right) for one period."""
-        if not (isinstance(action, (int, np.integer)) and 0 <= action < self.num_actions):
-            raise ValueError(f"pixel action must be an integer in [0, {self.num_actions - 1}], got {action!r}")
+    # --- one decision: a steering bin (0 = full left) held for action_repeat periods ----
+
+    def apply(self, action: int) -> None:
+        self._steer = float(self.steers[action])
+        self._collided = False
+
+    def controls(self) -> Controls:
+        world = self.world
+        speed = world.car.speed(world.data)
+        throttle, brake = self.speed_pid.pedals(self._target_speed(speed), speed, world.control_period)
+        return Controls(throttle=throttle, steer=self._steer, brake=brake)
+
+    def after_control_step(self) -> bool:
+        self._collided = self._collided or self.world.contacts.collided
+        return self._collided
+
+    def measure(self) -> None:
+        self._state = self.world.frenet()
+
+    def _departed(self) -> bool:
+        """Into the oncoming lane beyond departure_distance, or over the curb on the right (the car's
+        centre off the road, 1.75 m from the lane centre in town)."""
+        state = self._state
+        return abs(float(state.d[0])) > self.config.departure_distance or not bool(state.on_road[0])
+
+    def end_reason(self) -> int:
+        if self._collided:
+            return COLLISION
+        if self._departed():
+            return OFF_ROAD
+        if self._state.s[0] >= self.world.route.length - 2.0:
+            return COMPLETED
+        return RUNNING
+
+    def reward(self, reason: int) -> tuple[float, dict[str, float]]:
         cfg, world = self.config, self.world
-        collided = False
-        for _ in range(cfg.action_repeat):
-            speed = world.car.speed(world.data)
-            throttle, brake = self.speed_pid.pedals(self._target_speed(speed), speed, world.control_period)
-            world.step(Controls(throttle=throttle, steer=float(self.steers[action]), brake=brake))
-            if self.on_control_step is not None:
-                self.on_control_step(self)
-            collided = collided or world.contacts.collided
-            if collided:
-                break
-        self._steps_left -= 1
-
-        state = world.frenet()
-        d, speed = float(state.d[0]), world.car.speed(world.data)
-        # A departure: into the oncoming lane beyond departure_distance, or over the curb on the
-        # right (the car's centre off the road, 1.75 m from the lane centre in town).
-        departed = abs(d) > cfg.departure_distance or not bool(state.on_road[0])
-        terms = {
+        d, speed = float(self._state.d[0]), world.car.speed(world.data)
+        return summed({
             "lane": cfg.lane_reward * max(0.0, 1.0 - abs(d) / cfg.lane_reward_width),
             "speed": cfg.speed_reward * max(0.0, 1.0 - abs(speed - cfg.target_speed) / cfg.target_speed),
-            "collision": cfg.collision_penalty * float(collided),
-            "departure": cfg.departure_penalty * float(departed and not collided),
-        }
-        if collided:
-            reason = COLLISION
-        elif departed:
-            reason = OFF_ROAD
-        elif state.s[0] >= world.route.length - 2.0:
-            reason = COMPLETED
-        else:
-            reason = RUNNING
-        truncated = reason == RUNNING and self._steps_left <= 0
-        x, y, yaw = world.car.pose(world.data)
-        info = {"reason": TIME_LIMIT if truncated else reason, "speed": speed, "d": d, "phi": float(state.phi[0]),
-                "s": float(state.s[0]), "x": float(x), "y": float(y), "steer": float(self.steers[action])}
-        return StepResult(self.observe(), float(sum(terms.values())), reason != RUNNING, truncated,
-                          terms, info)
+            "collision": cfg.collision_penalty * float(self._collided),
+            "departure": cfg.departure_penalty * float(self._departed() and not self._collided),
+        })
+
+    def info(self) -> dict[str, float]:
+        world, state = self.world, self._state
+        x, y, _ = world.car.pose(world.data)
+        return {"speed": world.car.speed(world.data), "d": float(state.d[0]), "phi": float(state.phi[0]),
+                "s": float(state.s[0]), "x": float(x), "y": float(y), "steer": self._steer}
 
     def _target_speed(self, speed: float) -> float:
         """30 km/h, or less behind the car or red light ahead (IDM one second ahead)."""
@@ -209,6 +221,3 @@ class PixelTask:
         speed = self.world.car.speed(self.world.data)
         return {OBSERVATION_KEY: self.rig.render_gray()[None],
                 SPEED_KEY: observation_vector(self.observation_specs[SPEED_KEY], {"v": speed})}
-
-    def close(self) -> None:
-        self.rig.close()

@@ -42,10 +42,11 @@ from mjdrive.tasks.base import (
     LEFT_MAP,
     OFF_ROAD,
     RUNNING,
-    TIME_LIMIT,
     ObservationSpec,
-    StepResult,
+    TaskBase,
     observation_vector,
+    reject_route,
+    summed,
 )
 from mjdrive.vehicle import Controls
 from mjdrive.world import World
@@ -108,44 +109,47 @@ class RayConfig:
         self.speed_control.validate()
 
 
-class RayTask:
+class RayTask(TaskBase):
     """One world of the destination-seeking task; see the module docstring."""
 
+    name = "rays"
     observation_key = OBSERVATION_KEY
+    policy_keys = (OBSERVATION_KEY,)
     info_keys = ("reason", "distance", "x", "y", "min_ray", "turn")
     num_actions = len(RAY_ACTIONS)
-    on_control_step = None  # called with the task after each 20 Hz control period (films)
 
     def __init__(self, config: RayConfig | None = None):
         self.config = cfg = config or RayConfig()
         cfg.validate()
-        self.observation_specs = {OBSERVATION_KEY: self.policy_spec(cfg)}
+        self.observation_specs = self.policy_specs(cfg)
         self.world = world = World("town", mocap_cars=cfg.parked_cars, cones=cfg.cones,
                                    scene_config=SceneConfig(seed=cfg.scenery_seed))
         self.rig = SensorRig(world, SensorConfig(ray_height=cfg.ray_height, ray_low_height=cfg.curb_ray_height,
                                                  ray_level=True, ray_range=cfg.ray_range))
         self.speed_pid = SpeedPID(cfg.speed_control)
-        self.steps_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
+        self.controls_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
+        self.max_decisions = cfg.max_decisions
         self.goal = np.array(cfg.goal, dtype=float) * TownConfig().pitch  # nodes sit at (i, j) x pitch
         self._streets = [lane for lane in world.network.lanes if lane.name.startswith("street")]
         self._corner_lane = next(lane for lane in self._streets if lane.name == _CORNER_LANE)
         self._heading_command = 0.0
-        self._distance = 0.0
-        self._decisions_left = 0
+        self._distance = self._previous_distance = 0.0
+        self._turn = 0.0
+        self._hit = self._off_road = False
+        self._min_ray = 0.0
 
-    @staticmethod
-    def policy_spec(config: RayConfig) -> ObservationSpec:
+    @classmethod
+    def policy_specs(cls, config: RayConfig) -> dict[str, ObservationSpec]:
         r = config.ray_range
-        return ObservationSpec(("ray_centre", "ray_left", "ray_right", "bearing", "distance"),
-                               (0.0, 0.0, 0.0, -np.pi, 0.0), (r, r, r, np.pi, config.max_distance))
+        return {OBSERVATION_KEY: ObservationSpec(("ray_centre", "ray_left", "ray_right", "bearing", "distance"),
+                                                 (0.0, 0.0, 0.0, -np.pi, 0.0), (r, r, r, np.pi, config.max_distance))}
 
     # --- episodes ---------------------------------------------------------------------
 
-    def reset(self, seed: int) -> dict[str, np.ndarray]:
-        """Start at the town's first corner (or anywhere, see ``config.start``), obstacles drawn
-        from ``seed``."""
+    def begin_episode(self, rng: np.random.Generator, route: int | None) -> None:
+        """At the town's first corner (or anywhere, see ``config.start``), obstacles drawn from ``rng``."""
+        reject_route(self, route)
         cfg, world = self.config, self.world
-        rng = np.random.default_rng(seed)
         world.reset(0)
         if cfg.start == "corner":
             lane = self._corner_lane
@@ -161,8 +165,6 @@ class RayTask:
         self.speed_pid.reset()
         self._heading_command = yaw
         self._distance = self._goal_distance()
-        self._decisions_left = cfg.max_decisions
-        return {OBSERVATION_KEY: self._observe()}
 
     def _place_obstacles(self, rng, start: np.ndarray) -> None:
         """Parked cars at the curb side of random street lanes, cones anywhere across them."""
@@ -186,45 +188,56 @@ class RayTask:
             world.set_cone_positions(spots(cfg.cones, lambda: rng.uniform(-half + 0.3, half - 0.3))[:, :2])
         mujoco.mj_forward(world.model, world.data)
 
-    def step(self, action: int) -> StepResult:
-        """Turn the heading command by action ``action`` (KEEP, RIGHT, LEFT) and drive one decision."""
-        if not (isinstance(action, (int, np.integer)) and 0 <= action < self.num_actions):
-            raise ValueError(f"ray action must be an integer in [0, {self.num_actions - 1}], got {action!r}")
-        cfg, world = self.config, self.world
-        self._heading_command += _TURN[int(action)] * cfg.turn
-        hit = off_road = False
-        for _ in range(self.steps_per_decision):
-            world.step(self._controls())
-            if self.on_control_step is not None:
-                self.on_control_step(self)
-            hit = world.contacts.collided
-            off_road = not bool(world.network.layout.on_road(world.car.pose(world.data)[None, :2])[0])
-            if hit or off_road:
-                break
-        self._decisions_left -= 1
-        x, y, _ = world.car.pose(world.data)
-        distance = self._goal_distance()
-        reached = distance <= cfg.goal_radius
-        off_map = not self._inside(x, y, 0.0)
-        terms = {
-            "hit": cfg.hit_reward * float(hit or off_road or off_map),
-            "goal": cfg.goal_reward * float(reached and not (hit or off_road)),
-            "progress": cfg.closer_reward if distance < self._distance else cfg.farther_reward,
+    # --- one decision: turn the heading command (KEEP, RIGHT, LEFT) and drive ----------
+
+    def apply(self, action: int) -> None:
+        self._turn = _TURN[action]
+        self._heading_command += self._turn * self.config.turn
+        self._hit = self._off_road = False
+
+    def after_control_step(self) -> bool:
+        """A hit or mounting a curb ends the decision at once (checked every period on purpose)."""
+        world = self.world
+        self._hit = world.contacts.collided
+        self._off_road = not bool(world.network.layout.on_road(world.car.pose(world.data)[None, :2])[0])
+        return self._hit or self._off_road
+
+    def measure(self) -> None:
+        self._previous_distance, self._distance = self._distance, self._goal_distance()
+
+    def _off_map(self) -> bool:
+        x, y, _ = self.world.car.pose(self.world.data)
+        return not self._inside(x, y, 0.0)
+
+    def end_reason(self) -> int:
+        if self._hit:
+            return COLLISION
+        if self._off_map():
+            return LEFT_MAP
+        if self._off_road:
+            return OFF_ROAD
+        return COMPLETED if self._distance <= self.config.goal_radius else RUNNING
+
+    def reward(self, reason: int) -> tuple[float, dict[str, float]]:
+        """Seed 001 section 4.2."""
+        cfg = self.config
+        x, y, _ = self.world.car.pose(self.world.data)
+        hit = self._hit or self._off_road
+        return summed({
+            "hit": cfg.hit_reward * float(hit or self._off_map()),
+            "goal": cfg.goal_reward * float(self._distance <= cfg.goal_radius and not hit),
+            "progress": cfg.closer_reward if self._distance < self._previous_distance else cfg.farther_reward,
             "edge": cfg.edge_reward * float(not self._inside(x, y, cfg.edge_margin)),
-        }
-        self._distance = distance
-        reason = (COLLISION if hit else LEFT_MAP if off_map else OFF_ROAD if off_road
-                  else COMPLETED if reached else RUNNING)
-        truncated = reason == RUNNING and self._decisions_left <= 0
-        observation = self._observe()
-        info = {"reason": TIME_LIMIT if truncated else reason, "distance": distance, "x": float(x), "y": float(y),
-                "min_ray": float(observation[:3].min()), "turn": _TURN[int(action)]}
-        return StepResult({OBSERVATION_KEY: observation}, float(sum(terms.values())), reason != RUNNING,
-                          truncated, terms, info)
+        })
+
+    def info(self) -> dict[str, float]:
+        x, y, _ = self.world.car.pose(self.world.data)
+        return {"distance": self._distance, "x": float(x), "y": float(y), "min_ray": self._min_ray,
+                "turn": self._turn}
 
     # --- control and sensing ------------------------------------------------------------
 
-    def _controls(self) -> Controls:
+    def controls(self) -> Controls:
         """Steer towards the heading command and hold the speed. The command is first clamped to
         within ``max_heading_lead`` of the car's heading (it is updated here), so that turning
         on and on cannot wind it up."""
@@ -244,14 +257,14 @@ class RayTask:
         xmin, ymin, xmax, ymax = self.world.network.layout.extent
         return xmin + margin <= x <= xmax - margin and ymin + margin <= y <= ymax - margin
 
-    def _observe(self) -> np.ndarray:
+    def observe(self) -> dict[str, np.ndarray]:
+        """The three beams (m), the bearing (rad, + = left) and the distance (m) to the destination."""
         world = self.world
         x, y, yaw = world.car.pose(world.data)
         dx, dy = self.goal - np.array([x, y])
         values = dict(zip(("ray_centre", "ray_left", "ray_right"), self.rig.rays()))
         values["bearing"] = float(wrap_angle(np.arctan2(dy, dx) - yaw))
         values["distance"] = float(np.hypot(dx, dy))
-        return observation_vector(self.observation_specs[OBSERVATION_KEY], values)
-
-    def close(self) -> None:
-        self.rig.close()
+        observation = observation_vector(self.observation_specs[OBSERVATION_KEY], values)
+        self._min_ray = float(observation[:3].min())
+        return {OBSERVATION_KEY: observation}

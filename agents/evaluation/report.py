@@ -1,4 +1,6 @@
-"""Seed 000's Table 3 and Figs. 4a, 5a and 7-14 from evaluation and training records.
+"""Tables and figures from evaluation and training records: the one table printer (every
+task's columns are keys of :data:`COLUMNS`), seed 000's Figs. 4a, 5a and 7-14, and the
+highway and training curves.
 
 Tables are printed as Markdown; figures are PNG files written atomically.
 """
@@ -6,55 +8,66 @@ Tables are printed as Markdown; figures are PNG files written atomically.
 from __future__ import annotations
 
 import csv
-import io
 from pathlib import Path
 
 import numpy as np
 
-from agents.evaluate import Episode, Summary
-from mjdrive.files import write_bytes_atomically
+from agents.evaluation.episodes import Episode, Summary
+from agents.evaluation.figures import figure as _figure
+from agents.evaluation.figures import save as _save
 
-# Columns of seed 000's Table 3 per task: (header, cell of a Summary).
-_COLUMNS = {
-    "braking": (("stopped, no collision", lambda s: f"{100 * s.success:.0f} %"),
-                ("collisions", lambda s: f"{100 * s.collisions:.0f} %"),
-                ("median final gap (m)", lambda s: f"{s.median_final_gap:.2f}"),
-                ("mean return", lambda s: f"{s.mean_return:.0f}")),
-    "driving": (("success", lambda s: f"{100 * s.success:.0f} %"),
-                ("collisions", lambda s: f"{100 * s.collisions:.0f} %"),
-                ("mean abs d (m)", lambda s: f"{s.mean_abs_d:.3f}"),
-                ("mean abs phi (deg)", lambda s: f"{np.degrees(s.mean_abs_phi):.2f}"),
-                ("mean return", lambda s: f"{s.mean_return:.0f}")),
+
+def _percent(value: float) -> str:
+    return f"{100 * value:.0f} %"
+
+
+def _number(digits: int):
+    return lambda value: "-" if np.isnan(value) else f"{value:.{digits}f}"
+
+
+# Every column a table can show: a Summary field -> (header, how its value is written).
+COLUMNS = {
+    "runs": ("episodes", str),
+    "success": ("success", _percent),
+    "collisions": ("collisions", _percent),
+    "departures": ("departures", _percent),
+    "mean_return": ("mean return", _number(2)),
+    "return_spread": ("return", None),  # mean ± std, from two fields
+    "length_spread": ("length (steps)", None),
+    "mean_abs_d": ("mean abs d (m)", _number(3)),
+    "mean_abs_phi": ("mean abs phi (deg)", lambda v: "-" if np.isnan(v) else f"{np.degrees(v):.2f}"),
+    "mean_duration": ("mean duration (s)", _number(1)),
+    "interventions": ("interventions per episode", _number(1)),
+    "median_final_gap": ("median final gap (m)", _number(2)),
+    "median_ttc_at_onset": ("median TTC at brake onset (s)", _number(2)),
+    "median_peak_decel": ("median peak decel (m/s^2)", _number(2)),
+    "max_peak_decel": ("max peak decel (m/s^2)", _number(2)),
+    "median_peak_jerk": ("median peak jerk (m/s^3)", _number(1)),
 }
 
 
-def table(rows: list[tuple[str, Summary]], task: str) -> str:
-    """Markdown table, one row per (label, summary)."""
-    columns = _COLUMNS[task]
-    first = "set" if task == "braking" else "route"
-    lines = ["| " + " | ".join([first, "runs", *(h for h, _ in columns)]) + " |",
-             "|" + "---|" * (len(columns) + 2)]
-    for label, s in rows:
-        lines.append("| " + " | ".join([label, str(s.runs), *(cell(s) for _, cell in columns)]) + " |")
+def cell(summary: Summary, column: str) -> str:
+    """The text of ``column`` (a key of COLUMNS) for ``summary``."""
+    if column == "return_spread":
+        return f"{summary.mean_return:.1f} ± {summary.std_return:.1f}"
+    if column == "length_spread":
+        return f"{summary.mean_length:.0f} ± {summary.std_length:.0f}"
+    return COLUMNS[column][1](getattr(summary, column))
+
+
+def table(rows: list[tuple[str, Summary]], columns: tuple[str, ...], first: str = "policy",
+          extra: dict[str, dict[str, str]] | None = None) -> str:
+    """One Markdown table of ``rows`` (label, summary) in ``columns`` (keys of COLUMNS); ``extra``
+    maps a label to further cells under headers of its own (e.g. the paper's figures)."""
+    extra = extra or {}
+    extra_headers = list(dict.fromkeys(h for cells in extra.values() for h in cells))
+    headers = [first, *(COLUMNS[c][0] for c in columns), *extra_headers]
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    for label, summary in rows:
+        cells = [label, *(cell(summary, c) for c in columns),
+                 *(extra.get(label, {}).get(h, "-") for h in extra_headers)]
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
-
-
-def _figure(width: float = 6.4, height: float = 4.0):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt, plt.figure(figsize=(width, height), dpi=110)
-
-
-def _save(plt, figure, path: Path) -> None:
-    buffer = io.BytesIO()
-    figure.tight_layout()
-    figure.savefig(buffer, format="png")
-    plt.close(figure)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_bytes_atomically(path, buffer.getvalue())
 
 
 def plot_trajectory(path: Path, route, episodes: list[Episode], title: str) -> None:

@@ -1,5 +1,6 @@
 """Training configs: one per task, with its seed paper's values as defaults (seed 000's
-Table II for braking and driving; seeds 002, 004, 003 and 001 for theirs).
+Table II for braking and driving; seeds 002, 004, 003 and 001 for theirs). Each is
+named in its task's record in :mod:`agents.registry`.
 
 Seed 000, Table II (both models): learning rate 0.0001, 100 episodes, batch
 size 32, discount 0.99, epsilon 0.7, replay memory 500000. The paper gives
@@ -12,10 +13,9 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from agents.networks import NETWORKS
-from agents.safety import SafetyLayerConfig
+from agents.learner.networks import NETWORKS
+from agents.rules.avoidance import AvoidanceConfig
 from mjdrive.checks import check_range
-from mjdrive.configs import override
 from mjdrive.tasks import (
     BrakingConfig,
     DrivingConfig,
@@ -28,8 +28,9 @@ from mjdrive.tasks import (
 ALGORITHMS = ("dqn", "ddqn")
 
 
-class _ValidatesParts:
-    """A training config is valid when each of its parts (task, dqn, run, safety) is."""
+class TrainConfig:
+    """The base of every training config: its parts (task, dqn, run, and avoidance for the highway
+    tasks) are frozen dataclasses, and it is valid when each of them is."""
 
     def validate(self) -> None:
         for part in dataclasses.fields(self):
@@ -49,7 +50,7 @@ class DQNConfig:
     eps_decay_rate: float = 0.0            # if > 0: epsilon is multiplied by this each frame instead (seed 004)
     buffer_size: int = 500_000             # Table II
     hidden: tuple[int, ...] = (64, 64)     # widths of the fully connected layers
-    network: str = "mlp"                   # "mlp", or for images "cnn" / "cnn_seed003" (agents.networks)
+    network: str = "mlp"                   # "mlp", or for images "cnn" / "cnn_seed003" (agents.learner.networks)
     exploration: str = "egreedy"           # or "softmax": seed 001's softmax(temperature * Q) sampling
     softmax_temperature: float = 100.0     # seed 001's Kivy agent: softmax(Q * 100)
     target_update_interval: int = 500      # gradient steps between hard target updates
@@ -111,15 +112,9 @@ class RunConfig:
 
 
 @dataclass(frozen=True)
-class BrakingTrainConfig(_ValidatesParts):
-    """Training the braking policy (seed 000 IV.D.a).
-
-    Two of Table II's values change, each for a measured reason (docs/results.md):
-    100 episodes (about 2k decisions) left the greedy policy colliding in every
-    evaluation, so training runs for 80k frames (at 40k, 19 % of placements
-    still ended standing just beyond 8 m); at a learning rate of 1e-4 it had
-    not learned to stop after 40k frames, at 5e-4 it had.
-    """
+class BrakingTrainConfig(TrainConfig):
+    """Training the braking policy (seed 000 IV.D.a): Table II, except 80k frames and a learning
+    rate of 5e-4, each for a measured reason (docs/results.md, "How the defaults were settled")."""
 
     task: BrakingConfig = field(default_factory=BrakingConfig)
     dqn: DQNConfig = field(default_factory=lambda: DQNConfig(lr=5e-4))
@@ -128,12 +123,9 @@ class BrakingTrainConfig(_ValidatesParts):
 
 
 @dataclass(frozen=True)
-class DrivingTrainConfig(_ValidatesParts):
-    """Training the driving policy (seed 000 IV.D.b), with Table II's values except its length:
-    100 episodes took anywhere from 40k to 93k frames in our runs (early episodes that leave
-    the road are short), so the budget is 100k frames, about Table II's 100 episodes of a
-    policy that completes its routes. At a learning rate of 5e-4 the evaluations swung
-    between 100 % and 25 % success from one checkpoint to the next; at 1e-4 less so."""
+class DrivingTrainConfig(TrainConfig):
+    """Training the driving policy (seed 000 IV.D.b): Table II, with its length as 100k frames,
+    about 100 episodes of a policy that completes its routes (docs/results.md, "How the defaults were settled")."""
 
     task: DrivingConfig = field(default_factory=DrivingConfig)
     dqn: DQNConfig = field(default_factory=DQNConfig)
@@ -157,7 +149,7 @@ def table_3_run(**changes) -> RunConfig:
 
 
 @dataclass(frozen=True)
-class HighwayTrainConfig(_ValidatesParts):
+class HighwayTrainConfig(TrainConfig):
     """Training seed 002's highway policy: its Table 3, with Stable-Baselines3's DQN defaults
     where the table is silent (the paper trained with SB3).
 
@@ -165,22 +157,22 @@ class HighwayTrainConfig(_ValidatesParts):
     gamma 0.7, train frequency 1, gradient steps 1, target update interval 50, 20000
     timesteps. SB3 defaults: epsilon from 1.0 to 0.05 over the first 10 % of the run, Huber
     loss, gradient norm clipped at 10, no reward scaling. The MLP is [256, 256] (rl-agents'
-    DQN for highway-env) rather than SB3's [64, 64]: with [64, 64] two seeds finished at 30 %
-    and 65 % success at 80 vehicles, with [256, 256] at 80 % and 90 % (docs/results.md).
+    DQN for highway-env) rather than SB3's [64, 64], for a measured reason (docs/results.md,
+    "How the highway defaults were settled").
     """
 
     task: HighwayTaskConfig = field(default_factory=HighwayTaskConfig)
     dqn: DQNConfig = field(default_factory=lambda: table_3_dqn())
     run: RunConfig = field(default_factory=lambda: table_3_run())
-    safety: SafetyLayerConfig = field(default_factory=SafetyLayerConfig)
+    avoidance: AvoidanceConfig = field(default_factory=AvoidanceConfig)
 
 
 @dataclass(frozen=True)
-class MultilaneTrainConfig(_ValidatesParts):
+class MultilaneTrainConfig(TrainConfig):
     """Training seed 004's policy. The paper gives only its exploration: epsilon from 0.9,
     multiplied by 0.9992 each step; the rest is seed 002's Table 3 and network (the same
     kind of highway decisions), 20000 steps being 200 of its 100-step episodes. Seed 004
-    trains with its collision-avoidance layer on (``safety.enabled``); the rewards, which
+    trains with its collision-avoidance layer on (``avoidance.enabled``); the rewards, which
     reach -150 per step, are scaled by 0.01 for the learner.
     """
 
@@ -188,11 +180,11 @@ class MultilaneTrainConfig(_ValidatesParts):
     dqn: DQNConfig = field(default_factory=lambda: table_3_dqn(
         eps_init=0.9, eps_end=0.0, eps_decay_rate=0.9992, reward_scale=0.01))
     run: RunConfig = field(default_factory=lambda: table_3_run())
-    safety: SafetyLayerConfig = field(default_factory=lambda: SafetyLayerConfig(enabled=True))
+    avoidance: AvoidanceConfig = field(default_factory=lambda: AvoidanceConfig(enabled=True))
 
 
 @dataclass(frozen=True)
-class PixelTrainConfig(_ValidatesParts):
+class PixelTrainConfig(TrainConfig):
     """Training seed 003's camera steering policy, with its values: Huber loss, Adam at 1e-3,
     replay of 10000 transitions (stored as uint8 images), batch 32, target network every
     1000 gradient steps, gamma 0.9, epsilon from 1.0 to 0.05 over 10000 steps, 150
@@ -201,7 +193,7 @@ class PixelTrainConfig(_ValidatesParts):
     Where it is silent: one gradient step per 4 frames (the Atari DQN's rhythm) after
     1000 random frames, rewards x 0.1 for the learner (a step earns at most 0.15 and a
     penalty costs 10, whose large errors the Huber loss takes linearly), and the lighter ``cnn`` network (see
-    :mod:`agents.networks`; ``dqn.network=cnn_seed003`` is the paper's as described).
+    :mod:`agents.learner.networks`; ``dqn.network=cnn_seed003`` is the paper's as described).
     """
 
     task: PixelConfig = field(default_factory=PixelConfig)
@@ -215,7 +207,7 @@ class PixelTrainConfig(_ValidatesParts):
 
 
 @dataclass(frozen=True)
-class RayTrainConfig(_ValidatesParts):
+class RayTrainConfig(TrainConfig):
     """Training seed 001's destination seeker with its agent's values: a 30-unit hidden
     layer, Adam at 1e-3, gamma 0.9, replay of 100000, batches of 100, learning from the
     100th transition with one update per step, the action drawn from softmax(100 Q), and
@@ -233,22 +225,3 @@ class RayTrainConfig(_ValidatesParts):
     run: RunConfig = field(default_factory=lambda: RunConfig(
         frames=60_000, num_worlds=4, frames_per_batch=4, updates_per_batch=4, init_random_frames=100,
         eval_interval=5_000, eval_episodes=8, checkpoint_interval=10_000))
-
-
-TRAIN_CONFIGS = {"braking": BrakingTrainConfig, "driving": DrivingTrainConfig,
-                 "highway": HighwayTrainConfig, "multilane": MultilaneTrainConfig,
-                 "pixels": PixelTrainConfig, "rays": RayTrainConfig}
-
-
-def evaluation_task_config(task: str, config):
-    """The task config greedy evaluations run in: the training one, except that the ray task
-    starts from its corner (training starts anywhere)."""
-    return dataclasses.replace(config, start="corner") if task == "rays" else config
-
-
-def train_config(task: str, overrides: dict[str, str] | None = None):
-    """A fresh training config for ``task`` with dotted ``overrides`` applied."""
-    if task not in TRAIN_CONFIGS:
-        raise ValueError(f"task must be one of {sorted(TRAIN_CONFIGS)}, got {task!r}")
-    config = TRAIN_CONFIGS[task]()
-    return override(config, overrides or {})

@@ -11,8 +11,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from agents.checkpoints import load_policy_file
-from agents.config import train_config
+from agents.learner.checkpoints import load_policy_file
+from agents.registry import train_config
 from mjdrive.configs import parse_overrides
 
 

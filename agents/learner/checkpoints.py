@@ -8,16 +8,25 @@ what differs. A *training state* (``state.pt``) holds everything a run needs
 to resume: networks, optimiser, replay buffer, exploration, counters and
 random states.
 
-Both are written to a temporary name and renamed.
+Both hold only tensors and plain values (dict, list, tuple, str, int, float,
+bool, None; :func:`to_plain` turns numpy values and enums into those before
+saving) and are read with torch's safe loader (``weights_only=True``), so a
+file is data, not code: one that holds anything else is refused without
+running it. Both are written to a temporary name and renamed.
 """
 
 from __future__ import annotations
 
+import enum
 import io
+import pickle
+import zipfile
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from mjdrive.files import write_bytes_atomically
@@ -53,7 +62,7 @@ class PolicyFile:
     seed: int
     frames: int
     episodes: int
-    network: str = "mlp"                                   # agents.networks.NETWORKS
+    network: str = "mlp"                                   # agents.learner.networks.NETWORKS
     input_keys: list[str] = field(default_factory=list)    # every key the network reads ([] = [observation_key])
     image_shape: list[int] = field(default_factory=list)   # (C, H, W) of the image input of a CNN
 
@@ -120,7 +129,44 @@ def load_state(path: str | Path) -> dict[str, Any]:
     return payload
 
 
+_PLAIN = (bool, int, float, str, type(None))
+# What a TensorDict's state_dict carries in its ``_metadata`` (a replay buffer's storage): torch's
+# safe loader accepts these without any allowed globals.
+_TORCH_VALUES = (torch.Size, torch.device, torch.dtype)
+
+
+def to_plain(value: Any, path: str = "") -> Any:
+    """``value`` with only tensors and plain values, which torch's safe loader reads back.
+
+    Numpy scalars become Python ``int``/``float``/``bool``, numpy arrays lists, enum members their
+    values (``SemanticClass.VEHICLE`` -> 7); dicts (an ``OrderedDict`` stays one, with its
+    ``_metadata``), lists and tuples are rebuilt item by item; tensors are kept as they are (not
+    copied), and so are ``torch.Size``, ``torch.device`` and ``torch.dtype``, which the safe loader
+    reads by default. Anything else raises TypeError naming where in ``value`` it is.
+    """
+    if type(value) in _PLAIN or type(value) in (torch.Tensor, torch.nn.Parameter) or type(value) in _TORCH_VALUES:
+        return value
+    if isinstance(value, enum.Enum):
+        return to_plain(value.value, path)
+    if isinstance(value, np.generic):
+        return to_plain(value.item(), path)
+    if isinstance(value, np.ndarray):
+        return to_plain(value.tolist(), path)
+    if type(value) in (dict, OrderedDict):
+        out = type(value)((to_plain(k, f"{path} (a key)"), to_plain(v, f"{path}[{k!r}]")) for k, v in value.items())
+        metadata = getattr(value, "_metadata", None)  # a module's or TensorDict's state_dict: versions, shapes
+        if metadata is not None:
+            out._metadata = to_plain(metadata, f"{path}._metadata")
+        return out
+    if type(value) in (list, tuple):
+        return type(value)(to_plain(v, f"{path}[{i}]") for i, v in enumerate(value))
+    raise TypeError(f"checkpoint value {path or '(the whole payload)'} is a {type(value).__module__}."
+                    f"{type(value).__qualname__}: a checkpoint holds only tensors and plain values "
+                    f"(dict, list, tuple, str, int, float, bool, None)")
+
+
 def _save(payload: dict[str, Any], path: str | Path) -> None:
+    payload = to_plain(payload)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     buffer = io.BytesIO()
@@ -133,9 +179,23 @@ def _load(path: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise CheckpointError(f"checkpoint {path} does not exist")
     try:
-        payload = torch.load(path, map_location="cpu", weights_only=False)
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as error:
+        reason = _reason(error)
+        # The safe loader stopped at a global (a class or function the file would call) or, in a file
+        # torch.save wrote, at an instruction it does not run: refused. Otherwise the file is foreign.
+        if str(error).startswith("Weights only load failed") and ("GLOBAL" in reason or zipfile.is_zipfile(path)):
+            raise CheckpointError(f"{path}: refused: the file holds something other than tensors and plain "
+                                  f"values, so it was not loaded and nothing in it was run ({reason})") from None
+        raise CheckpointError(f"{path}: cannot be read as a checkpoint ({reason})") from None
     except Exception as error:  # a truncated or foreign file
         raise CheckpointError(f"{path}: cannot be read as a checkpoint ({error})") from None
     if not isinstance(payload, dict):
         raise CheckpointError(f"{path}: not an mjdrive checkpoint")
     return payload
+
+
+def _reason(error: Exception) -> str:
+    """torch's reason for refusing a file, without its advice on how to load it anyway."""
+    text = str(error).split("\n\nCheck the documentation")[0].split("WeightsUnpickler error:")[-1]
+    return text.strip().split("\n\n")[-1].split(". Please use")[0].strip()

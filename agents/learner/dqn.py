@@ -17,8 +17,8 @@ from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate
 
-from agents.config import ALGORITHMS, DQNConfig
-from agents.networks import build_q_network
+from agents.learner.config import ALGORITHMS, DQNConfig
+from agents.learner.networks import build_q_network
 
 
 def make_actor(specs: list, keys: tuple[str, ...], action_spec, config: DQNConfig,

@@ -8,7 +8,7 @@ described). Both CNNs have seed 003's three convolution stages of 32, 64 and
 sizes; these are the Atari DQN's (8/4, 4/2, 3/1). ``cnn`` strides its third
 stage by 2, which leaves a 6 x 6 map instead of 12 x 12: 0.67M parameters
 instead of 2.44M, and 19.4 instead of 11.8 gradient steps per second on one
-core of this machine (batch 32; docs/results.md).
+core of this machine (batch 32; docs/benchmarks.md).
 """
 
 from __future__ import annotations

@@ -1,0 +1,199 @@
+"""How ``mjdrive eval TASK`` evaluates each kind of task: its own flags, its runs, its table and plots.
+
+Every evaluation takes ``--seed`` (the seed its episodes are drawn from, default
+:data:`EVAL_SEED`, which no training run or test uses), ``--threads`` and
+``--plots``; each kind adds only the flags that apply to it:
+
+* :class:`EpisodesEvaluation`: one policy's episodes in one task (braking's random
+  placements, pixels and rays beside uniform-random steering, any new task);
+* :class:`RouteEvaluation`: seed 000's Table 3 over the town's routes (driving, supervisor);
+* :class:`DensityEvaluation`: seed 002's sweep over traffic densities (highway);
+* :class:`AvoidanceEvaluation`: seed 004's comparison without and with its layer (multilane).
+
+A task's record in :mod:`agents.registry` names its kind.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+
+from agents.evaluation.braking import BrakingTrace, plot_braking
+from agents.evaluation.episodes import episode_braking, run_episodes, summarise
+from agents.evaluation.highway import AVOIDANCE_COLUMNS, avoidance_rows, density_sweep, density_table
+from agents.evaluation.latency import pixel_latency
+from agents.evaluation.report import table
+from agents.evaluation.town import drive_routes, route_plots, route_table
+from agents.learner.policies import Policy
+from agents.rules.avoidance import AvoidanceConfig
+from mjdrive.envs import make_env
+from mjdrive.tasks import task_config
+
+EVAL_SEED = 2024  # training draws from its run seed and seed + 1_000_003; tests use small seeds
+
+
+def policy_arguments(parser: argparse.ArgumentParser) -> None:
+    """--checkpoint and --random: what drives, for every task with one policy file."""
+    parser.add_argument("--checkpoint", default=None, help="policy file (default: the shipped one)")
+    parser.add_argument("--random", action="store_true", help="uniform-random actions instead of a policy")
+
+
+def load_policy(record, args) -> Policy:
+    """The policy ``args`` ask for (--checkpoint, the shipped file, or --random), in the task config
+    the task's evaluations run in."""
+    if args.random:
+        return Policy.uniform_random(record.name, record.evaluation_task(task_config(record.name)))
+    path = args.checkpoint or record.shipped
+    if path is None:
+        raise ValueError(f"no {record.name} policy is shipped: train one with `mjdrive train {record.name}` "
+                         "and pass --checkpoint")
+    policy = Policy.load(record.name, path)
+    policy.config = record.evaluation_task(policy.config)
+    return policy
+
+
+@dataclass(frozen=True)
+class EpisodesEvaluation:
+    """``--episodes`` episodes of one policy, ``num_worlds`` worlds at a time; with ``baseline``,
+    uniform-random actions on the same episodes beside it; with ``braking``, each episode's
+    braking metrics and a PNG of speed and gap; with ``latency`` (pixels), a ``--latency`` flag."""
+
+    episodes: int = 50
+    num_worlds: int = 1
+    baseline: bool = False
+    braking: bool = False
+    latency: bool = False
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        policy_arguments(parser)
+        parser.add_argument("--episodes", type=int, default=self.episodes, help="default %(default)s")
+        if self.latency:
+            parser.add_argument("--latency", action="store_true",
+                                help="also time greedy inference per frame on one thread")
+
+    def run(self, record, args) -> str:
+        _check_episodes(args.episodes)
+        policy = load_policy(record, args)
+        policies = [policy]
+        if self.baseline and policy.actor is not None:  # the baseline acts in the same task config
+            policies.append(Policy.uniform_random(record.name, policy.config))
+        rows, lines = [], []
+        for p in policies:
+            episodes = self._episodes(p, args)
+            braking = None
+            if self.braking:
+                braking = [episode_braking(e, p.config.decision_period, "gap_true",
+                                           lambda t: t["action"] == 0) for e in episodes]
+                path = Path(args.plots) / f"{record.name}_speed_gap.png"
+                traces = [BrakingTrace(e.trace["speed"], e.trace["gap_true"], e.trace["action"] == 0)
+                          for e in episodes]
+                plot_braking(path, traces, p.config.decision_period, f"{record.name}: {p.label}")
+                lines.append(f"plot         {path}")
+            rows.append((p.label, summarise(episodes, record.success, braking=braking)))
+        text = [table(rows, record.columns), *lines]
+        if getattr(args, "latency", False):
+            latency = pixel_latency(policy)
+            text.append(f"latency      {latency.total_ms:.2f} ms per frame on one thread (render "
+                        f"{latency.render_ms:.2f} ms, network {latency.network_ms:.2f} ms; median of "
+                        f"{latency.frames} frames; seed 003's budget 50 ms)")
+        return "\n".join(text)
+
+    def _episodes(self, policy: Policy, args):
+        worlds = max(1, min(self.num_worlds, args.episodes))
+        env = make_env(policy.task, policy.config, worlds, args.seed)
+        try:
+            keys = ("action",) if self.braking else ()
+            return run_episodes(env, policy.actor_for(env), args.episodes, keys=keys, progress=True,
+                                desc=policy.label)
+        finally:
+            env.close()
+
+
+@dataclass(frozen=True)
+class RouteEvaluation:
+    """Seed 000's Table 3 over the town's routes; the supervisor combines two policy files."""
+
+    supervisor: bool = False
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        if self.supervisor:
+            from agents.rules.supervisor import BRAKING_POLICY, DRIVING_POLICY
+
+            parser.add_argument("--braking", default=str(BRAKING_POLICY), help="braking policy file (default: shipped)")
+            parser.add_argument("--driving", default=str(DRIVING_POLICY), help="driving policy file (default: shipped)")
+            parser.add_argument("--ttc-brake", action="store_true",
+                                help="add the rule-based brake under a time to collision of 1.5 s")
+        else:
+            policy_arguments(parser)
+            parser.add_argument("--guide", action="store_true",
+                                help="the pure-pursuit guide pi_sub drives instead of a policy (a baseline)")
+        parser.add_argument("--routes", type=int, default=3, help="the first N town routes (default %(default)s)")
+        parser.add_argument("--runs", "--episodes", dest="runs", type=int, default=20,
+                            help="episodes per route (default %(default)s)")
+        parser.add_argument("--traffic", type=int, default=20, help="other cars in town (default %(default)s)")
+        parser.add_argument("--pedestrians", type=int, default=30, help="walkers in town (default %(default)s)")
+
+    def run(self, record, args) -> str:
+        policy = self._policy(record, args)
+        results = drive_routes(policy, args.routes, args.runs, args.seed, args.traffic, args.pedestrians)
+        plots = route_plots(Path(args.plots), record.name, results)
+        return "\n".join([f"policy       {policy.label}", route_table(record, results),
+                          f"plots        {', '.join(str(p) for p in plots)}"])
+
+    def _policy(self, record, args) -> Policy:
+        if self.supervisor:
+            from agents.rules.supervisor import TTCBrakeConfig, load_supervisor
+
+            return load_supervisor(args.braking, args.driving, TTCBrakeConfig(enabled=args.ttc_brake))
+        if args.guide:
+            return Policy(record.name, None, task_config(record.name), "guide")
+        return load_policy(record, args)
+
+
+@dataclass(frozen=True)
+class DensityEvaluation:
+    """Seed 002's sweep over traffic densities, beside its Tables 4-7; with ``--avoidance``, also
+    seed 004's layer at the highest density."""
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        policy_arguments(parser)
+        parser.add_argument("--episodes", type=int, default=100,
+                            help="episodes per density (default %(default)s; the first 20 are also reported "
+                                 "alone, as seed 002 does)")
+        parser.add_argument("--densities", type=int, nargs="+", default=[20, 40, 60, 80],
+                            help="traffic counts (default %(default)s)")
+        parser.add_argument("--avoidance", action="store_true",
+                            help="also compare seed 004's collision-avoidance layer at the highest density")
+
+    def run(self, record, args) -> str:
+        _check_episodes(args.episodes)
+        if any(not 0 <= n <= 200 for n in args.densities):
+            raise ValueError(f"--densities must be vehicle counts in [0, 200], got {args.densities}")
+        policy = load_policy(record, args)
+        text = [f"policy       {policy.label}",
+                density_table(record, density_sweep(policy, tuple(args.densities), args.episodes, args.seed))]
+        if args.avoidance:
+            rows = avoidance_rows(record, policy, args.episodes, args.seed, vehicles=max(args.densities))
+            text += [f"collision-avoidance layer at {max(args.densities)} vehicles", table(rows, AVOIDANCE_COLUMNS)]
+        return "\n".join(text)
+
+
+@dataclass(frozen=True)
+class AvoidanceEvaluation:
+    """Seed 004's comparison: collisions per episode without and with its layer, same episodes."""
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        policy_arguments(parser)
+        parser.add_argument("--episodes", type=int, default=100, help="episodes per row (default %(default)s)")
+
+    def run(self, record, args) -> str:
+        _check_episodes(args.episodes)
+        policy = load_policy(record, args)
+        rows = avoidance_rows(record, policy, args.episodes, args.seed, AvoidanceConfig(enabled=True))
+        return table(rows, AVOIDANCE_COLUMNS)
+
+
+def _check_episodes(episodes: int) -> None:
+    if episodes < 1:
+        raise ValueError(f"--episodes must be at least 1, got {episodes}")

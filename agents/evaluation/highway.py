@@ -1,0 +1,84 @@
+"""Evaluating highway policies: seed 002's density sweep and seed 004's comparison without and with its
+collision-avoidance layer.
+
+Seed 002 (section 4.3) evaluates 20 deterministic episodes at each of 20, 40,
+60 and 80 vehicles and reports mean reward, mean duration and success (40 s
+without a crash), Tables 4-7. Twenty episodes pin a success rate to about
++-9 points, so the sweep runs more and reports the first 20 beside all of them.
+Episodes run one world at a time, so episode k has the same seed (the same
+traffic) for every policy evaluated with the same ``seed``. Seed 004's layer
+is compared on the same episodes without and with it (:func:`avoidance_rows`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from agents.evaluation.episodes import Episode, run_episodes, summarise
+from agents.evaluation.report import table
+from agents.learner.policies import Policy
+from agents.rules.avoidance import AvoidanceConfig, AvoidanceLayer
+from mjdrive.envs import make_env
+
+# Seed 002, Tables 4-7: vehicles -> (mean reward, mean duration s, success rate).
+PAPER = {20: (35.61, 36.3, 0.901), 40: (34.46, 37.95, 0.949), 60: (26.53, 33.85, 0.846), 80: (19.30, 24.4, 0.61)}
+
+
+def run_highway(policy: Policy, episodes: int, seed: int, vehicles: int | None = None,
+                avoidance: AvoidanceConfig | None = None, progress: bool = True) -> tuple[list[Episode], int]:
+    """(episodes, the avoidance layer's interventions) of ``policy`` in its task, one world at a
+    time; ``vehicles`` fixes the traffic count (highway)."""
+    config = policy.config if vehicles is None else replace(policy.config, vehicles=(vehicles,))
+    env = make_env(policy.task, config, num_worlds=1, seed=seed)
+    try:
+        actor = policy.actor_for(env)
+        if avoidance is not None and avoidance.enabled:
+            actor = AvoidanceLayer(actor, avoidance)
+        desc = f"{policy.task} {policy.label}" + (f" {vehicles} vehicles" if vehicles is not None else "")
+        done = run_episodes(env, actor, episodes, progress=progress, desc=desc)
+    finally:
+        env.close()
+    return done, getattr(actor, "interventions", 0)
+
+
+def density_sweep(policy: Policy, densities=(20, 40, 60, 80), episodes: int = 100, seed: int = 2024,
+                  progress: bool = True) -> dict[int, list[Episode]]:
+    """Episodes of ``policy`` at each traffic count of ``densities``; count n's from seed ``seed + n``."""
+    return {n: run_highway(policy, episodes, seed + n, n, progress=progress)[0] for n in densities}
+
+
+def density_table(record, results: dict[int, list[Episode]], first: int = 20) -> str:
+    """Per density, the first ``first`` episodes and all of them, beside seed 002's Tables 4-7."""
+    rows, extra = [], {}
+    for n, episodes in results.items():
+        paper = PAPER.get(n)
+        for subset in ([episodes[:first], episodes] if len(episodes) > first else [episodes]):
+            label = f"{n} vehicles, {len(subset)} episodes"
+            rows.append((label, summarise(subset, record.success)))
+            if paper:
+                extra[label] = {"paper: reward / duration / success":
+                                f"{paper[0]:.2f} / {paper[1]:.2f} / {100 * paper[2]:.1f} %"}
+    return table(rows, record.columns, first="traffic", extra=extra)
+
+
+def avoidance_rows(record, policy: Policy, episodes: int, seed: int, avoidance: AvoidanceConfig | None = None,
+                   vehicles: int | None = None, progress: bool = True) -> list[tuple[str, object]]:
+    """Seed 004's comparison: ``policy`` without and with the collision-avoidance layer on the same
+    episodes (``vehicles`` fixes the highway's traffic count); interventions per episode counted."""
+    rows = []
+    layer = avoidance or AvoidanceConfig(enabled=True)
+    for label, config in (("without the layer", None), ("with the layer", layer)):
+        done, interventions = run_highway(policy, episodes, seed, vehicles, config, progress)
+        rows.append((f"{policy.label}, {label}", summarise(done, record.success, interventions)))
+    return rows
+
+
+AVOIDANCE_COLUMNS = ("runs", "collisions", "mean_return", "mean_duration", "interventions")
+
+
+def spread(values) -> str:
+    """'mean ± std' of a list of numbers."""
+    values = np.asarray(values, dtype=float)
+    return f"{values.mean():.1f} ± {values.std():.1f}"

@@ -1,0 +1,113 @@
+"""Seed 000's Table 3: the driving policy or the supervisor over the town's routes.
+
+Each of the first ``routes`` town routes is driven ``runs`` times from its
+start among traffic and pedestrians, four worlds at a time; route ``r``'s
+episodes are drawn from seed ``seed + 1000 r``. The table gives success,
+collisions, mean |d| and |phi| per route and over all of them (and, for the
+supervisor, its braking metrics); the PNG plots are seed 000's Figs. 7-14
+(trajectories, d and phi against time) and the speed and gap of a few runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import torch
+
+from agents.evaluation.braking import BrakingTrace, plot_braking
+from agents.evaluation.episodes import Episode, episode_braking, run_episodes, summarise
+from agents.evaluation.report import plot_d_phi, plot_trajectory, table
+from agents.learner.policies import Policy
+from agents.rules.supervisor import DRIVING, TTC_BRAKE
+from mjdrive.envs import make_env
+from mjdrive.roads import make_network
+from mjdrive.tasks import DrivingConfig
+from mjdrive.world import DEFAULT_CONTROL_PERIOD
+
+NUM_WORLDS = 4
+
+
+def town_config(policy: Policy, traffic: int, pedestrians: int) -> DrivingConfig:
+    """The drive Table 3 evaluates: each route from its start, among ``traffic`` cars and
+    ``pedestrians`` walkers, for up to 240 s (the supervisor's config already says so)."""
+    return replace(policy.config, random_start=False, traffic=traffic, pedestrians=pedestrians, max_seconds=240.0)
+
+
+def drive_routes(policy: Policy, routes: int, runs: int, seed: int, traffic: int = 20, pedestrians: int = 30,
+                 progress: bool = True) -> list[tuple[str, list[Episode]]]:
+    """[(route label, its episodes)] of ``policy`` on each of the first ``routes`` town routes."""
+    if not (1 <= routes <= 3):
+        raise ValueError(f"--routes must be in [1, 3] (the town has three), got {routes}")
+    if runs < 1:
+        raise ValueError(f"--runs must be at least 1, got {runs}")
+    config = town_config(policy, traffic, pedestrians)
+    keys = ("acting",) if policy.task == "supervisor" else ()
+    network = make_network("town")
+    worlds = max(1, min(NUM_WORLDS, runs))
+    results = []
+    for route in range(routes):
+        env = make_env(policy.task, config, worlds, seed + 1000 * route)
+        try:
+            env.use_routes([route] * worlds)
+            actor = GuidePolicy(env) if policy.label == "guide" else policy.actor_for(env)
+            label = f"{route}: {network.route(route).name}"
+            results.append((label, run_episodes(env, actor, runs, keys=keys, progress=progress,
+                                                desc=f"{policy.task} route {route}")))
+        finally:
+            env.close()
+    return results
+
+
+class GuidePolicy:
+    """pi_sub itself, the discretised pure-pursuit guide of the driving task, as a policy (a baseline)."""
+
+    def __init__(self, env):
+        self.env = env
+
+    def __call__(self, td):
+        td.set("action", torch.tensor(self.env.call("guide_action")))
+        return td
+
+
+def supervisor_braking(episodes: list[Episode]):
+    """Each supervisor episode's braking metrics: the speed and the perceived gap d_obs, braking
+    whenever the braking policy or the TTC rule acted."""
+    return [episode_braking(e, DEFAULT_CONTROL_PERIOD, "d_obs", lambda t: t["acting"] != DRIVING)
+            for e in episodes]
+
+
+def route_table(record, results: list[tuple[str, list[Episode]]]) -> str:
+    """Table 3: one row per route and, with more than one, a row over all of them; for the supervisor
+    also its braking metrics and the TTC brake's interventions."""
+    supervisor = record.name == "supervisor"
+
+    def row(label, episodes):
+        if not supervisor:
+            return label, summarise(episodes, record.success)
+        interventions = int(sum((e.trace["acting"] == TTC_BRAKE).sum() for e in episodes))
+        return label, summarise(episodes, record.success, interventions, supervisor_braking(episodes))
+
+    rows = [row(label, episodes) for label, episodes in results]
+    if len(rows) > 1:
+        rows.append(row("all", [e for _, episodes in results for e in episodes]))
+    return table(rows, record.columns, first="route")
+
+
+def route_plots(folder: Path, name: str, results: list[tuple[str, list[Episode]]]) -> list[Path]:
+    """Seed 000's Figs. 7-14 for each route (and the supervisor's speed and gap); the paths written."""
+    network = make_network("town")
+    written = []
+    for k, (label, episodes) in enumerate(results):
+        trajectory = folder / f"{name}_trajectory_route{k}.png"
+        plot_trajectory(trajectory, network.route(k), episodes, f"{name}, route {label}")
+        d_phi = folder / f"{name}_d_phi_route{k}.png"
+        plot_d_phi(d_phi, episodes, DEFAULT_CONTROL_PERIOD, f"{name}, route {label}")
+        written += [trajectory, d_phi]
+        if name == "supervisor":
+            speed_gap = folder / f"{name}_braking_route{k}.png"
+            traces = [BrakingTrace(e.trace["speed"], e.trace["d_obs"], e.trace["acting"] != DRIVING)
+                      for e in episodes]
+            plot_braking(speed_gap, traces, DEFAULT_CONTROL_PERIOD, f"{name}, route {label}: speed and d_obs")
+            written.append(speed_gap)
+    return written

@@ -1,0 +1,97 @@
+"""Trained policies as greedy torchrl actors, rebuilt from policy files and checked against
+their task class (its policy keys, observation names and action count), without building a world."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from torchrl.envs.utils import RandomPolicy
+from torchrl.modules import QValueActor
+
+from agents.learner.checkpoints import CheckpointError, PolicyFile, load_policy_file
+from agents.learner.networks import build_q_network
+from mjdrive.configs import from_flat
+from mjdrive.tasks import TASKS, task_config
+from mjdrive.tasks.base import ImageSpec, ObservationSpec
+
+POLICY_DIR = Path(__file__).resolve().parents[2] / "policies"
+
+
+def actor_from_policy(policy: PolicyFile) -> QValueActor:
+    """A greedy ``QValueActor`` with the file's weights; it writes ``action``, ``action_value``
+    and ``chosen_action_value``."""
+    vector = ObservationSpec(tuple(policy.observation_names), tuple(policy.low), tuple(policy.high))
+    specs = [vector] if policy.network == "mlp" else [ImageSpec(tuple(policy.image_shape)), vector]
+    try:
+        network = build_q_network(policy.network, specs, policy.num_actions, tuple(policy.hidden))
+        network.load_state_dict(policy.state_dict)
+    except (RuntimeError, ValueError) as error:
+        raise CheckpointError(f"weights do not fit the network they describe: {error}") from None
+    actor = QValueActor(network, in_keys=list(policy.input_keys), action_space="categorical")
+    return actor.eval()
+
+
+def load_actor(path: str | Path, task: str) -> tuple[QValueActor, PolicyFile]:
+    """Load the ``task`` policy at ``path``, checked against the task class: its policy keys, the
+    names of its vector input and its action count, for the task config the file was trained in."""
+    if task not in TASKS:
+        raise ValueError(f"task must be one of {sorted(TASKS)}, got {task!r}")
+    task_class = TASKS[task][0]
+    policy = load_policy_file(path, task=task, observation_key=task_class.policy_keys[0])
+    config = task_config_of(policy)
+    expected_keys = list(task_class.policy_keys)
+    if policy.input_keys != expected_keys:
+        raise CheckpointError(f"{path}: input_keys {policy.input_keys}, expected {expected_keys}")
+    specs = [task_class.policy_specs(config)[k] for k in expected_keys]
+    names = list(specs[-1].names)  # the vector input: the whole observation, or the speed beside an image
+    if policy.observation_names != names:
+        raise CheckpointError(f"{path}: observation_names {policy.observation_names} do not match its task "
+                              f"config's {names}")
+    actions = task_class.action_count(config)
+    if policy.num_actions != actions:
+        raise CheckpointError(f"{path}: {policy.num_actions} actions, its task config has {actions}")
+    if len(specs) > 1 and policy.image_shape != list(specs[0].shape):
+        raise CheckpointError(f"{path}: image {policy.image_shape} does not match its task config's {list(specs[0].shape)}")
+    return actor_from_policy(policy), policy
+
+
+def task_config_of(policy: PolicyFile):
+    """The task config the policy was trained with (from its file), so that it is evaluated with the
+    same observation and action settings (heading preview, speed limit, steering bins, ...)."""
+    flat = {k[len("task."):]: v for k, v in policy.config.items() if k.startswith("task.")}
+    return from_flat(task_config(policy.task), flat)
+
+
+@dataclass
+class Policy:
+    """What drives in an evaluation or a film: a greedy actor (None: uniform-random actions), the
+    task config it acts in, and a label for tables and overlays."""
+
+    task: str
+    actor: object | None
+    config: object
+    label: str
+
+    @classmethod
+    def load(cls, task: str, path: str | Path) -> Policy:
+        """The ``task`` policy file at ``path``, in the task config it was trained with."""
+        path = Path(path)
+        if not path.exists():
+            raise CheckpointError(f"no {task} policy at {path}: train one with `mjdrive train {task}` "
+                                  "and pass --checkpoint")
+        actor, policy = load_actor(path, task)
+        return cls(task, actor, task_config_of(policy), f"{policy.algo} seed {policy.seed} ({path.name})")
+
+    @classmethod
+    def uniform_random(cls, task: str, config=None) -> Policy:
+        return cls(task, None, config if config is not None else task_config(task), "uniform random")
+
+    def actor_for(self, env):
+        """The actor to run in ``env``: the trained one, or uniform-random actions with torch's
+        generator seeded for repeatable baselines."""
+        if self.actor is not None:
+            return self.actor
+        torch.manual_seed(0)
+        return RandomPolicy(env.action_spec)

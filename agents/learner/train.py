@@ -1,0 +1,338 @@
+"""Training a task's policy with DQN or Double DQN.
+
+:func:`train` only wires the parts, in the order things happen in its loop
+(as CleanRL's ``dqn.py``): collect a batch with the exploring policy, store
+it, decay the exploration, take some gradient steps, sync the target network,
+log, evaluate, save. The parts:
+
+* :func:`start_or_resume`: the run's config, new or read back from its training state;
+* :class:`Learner`: torchrl's actor, exploration, loss, target updater, optimiser and
+  replay buffer (built in :mod:`agents.learner.dqn`), and their state;
+* :class:`Evaluator`: greedy evaluations on fixed episodes, keeping the best policy;
+* :class:`RunFiles`: the run directory's files.
+
+A run directory holds ``config.json`` (command, seed, config), ``train.csv``
+and ``eval.csv`` (and TensorBoard events when tensorboard is installed),
+``policy.pt`` (the latest policy, small), ``best.pt`` (the policy of the best
+evaluation) and ``state.pt`` (everything needed to resume).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torchrl.collectors import Collector
+from torchrl.envs import Compose, RewardScaling, RewardSum, TransformedEnv
+
+from agents.evaluation.episodes import run_episodes, summarise
+from agents.learner.checkpoints import PolicyFile, load_state, save_state
+from agents.learner.config import ALGORITHMS
+from agents.learner.dqn import (
+    make_actor,
+    make_buffer,
+    make_exploration,
+    make_loss,
+    make_optimizer,
+    make_policy,
+    make_target_updater,
+)
+from agents.registry import record, train_config
+from agents.rules.avoidance import AvoidanceLayer
+from mjdrive.configs import flatten
+from mjdrive.envs import make_env
+from mjdrive.files import write_text_atomically
+from mjdrive.tasks import TASKS
+from mjdrive.tasks.base import COLLISION
+
+EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes never share seeds with training ones
+# The Summary measures an in-training evaluation may log, beside success and mean return.
+_LOGGED = ("collisions", "departures", "mean_abs_d", "mean_abs_phi", "mean_duration", "median_final_gap")
+
+
+@dataclass
+class TrainResult:
+    out: Path
+    frames: int
+    episodes: int
+    seconds: float
+    last_eval: dict
+
+
+@dataclass
+class Run:
+    """What one run is: its task, algorithm, seed, overrides and the config they make."""
+
+    task: str
+    algo: str
+    seed: int
+    overrides: dict[str, str]
+    config: object
+    command: str = ""
+
+
+def start_or_resume(task: str, algo: str, seed: int, out: Path, overrides: dict[str, str] | None,
+                    command: str, resume: bool) -> tuple[Run, dict | None]:
+    """The run in ``out`` and its training state: a new run (refused if ``out`` already holds one),
+    or with ``resume`` the one there, whose config may change only in ``run.*`` settings."""
+    if algo not in ALGORITHMS:
+        raise ValueError(f"algo must be one of {ALGORITHMS}, got {algo!r}")
+    overrides = dict(overrides or {})
+    state = load_state(out / "state.pt") if resume else None
+    if state is not None:
+        changed = {k: v for k, v in overrides.items() if not k.startswith("run.") and state["overrides"].get(k) != v}
+        if changed:
+            raise ValueError(f"{out} was trained with {state['overrides']}; a resumed run may change "
+                             f"only run.* settings, not {changed}")
+        if (state["task"], state["algo"], state["seed"]) != (task, algo, seed):
+            raise ValueError(f"{out} holds a {state['task']} {state['algo']} run with seed {state['seed']}; "
+                             f"resume it with those, not {task} {algo} {seed}")
+        overrides = {**state["overrides"], **{k: v for k, v in overrides.items() if k.startswith("run.")}}
+    elif (out / "state.pt").exists():
+        raise FileExistsError(f"{out} already holds a run: pass --resume to continue it, or choose another --out")
+    return Run(task, algo, seed, overrides, train_config(task, overrides), command), state
+
+
+class Learner:
+    """DQN's parts for one run, from torchrl: the greedy actor over the task's policy inputs, the
+    exploring policy (with seed 004's layer when the config enables it), the loss (Double DQN for
+    ``ddqn``), the target updater, the optimiser and the replay buffer."""
+
+    def __init__(self, run: Run, action_spec):
+        dqn = run.config.dqn
+        task_class = TASKS[run.task][0]
+        self.keys = task_class.policy_keys
+        self.specs = [task_class.policy_specs(run.config.task)[k] for k in self.keys]
+        self.actor = make_actor(self.specs, self.keys, action_spec, dqn)
+        self.actor.eval()  # acting uses batch normalisation's running statistics; only updates train
+        self.exploration = make_exploration(action_spec, dqn)
+        self.policy = make_policy(self.actor, self.exploration)
+        self.greedy = self.actor
+        avoidance = getattr(run.config, "avoidance", None)
+        if avoidance is not None and avoidance.enabled:  # seed 004: the rule acts in training and evaluation alike
+            self.policy, self.greedy = AvoidanceLayer(self.policy, avoidance), AvoidanceLayer(self.actor, avoidance)
+        self.loss = make_loss(self.actor, action_spec, dqn, run.algo)
+        self.target = make_target_updater(self.loss, dqn)
+        self.optimizer = make_optimizer(self.loss, dqn)
+        self.buffer = make_buffer(dqn)
+        self.num_actions = int(action_spec.n)
+        self.dqn = dqn
+
+    def update(self, steps: int) -> list[float]:
+        """``steps`` gradient steps on replayed batches, the target synced as configured; their losses."""
+        losses = []
+        self.actor.train()
+        for _ in range(steps):
+            loss_value = self.loss(self.buffer.sample())["loss"]
+            self.optimizer.zero_grad()
+            loss_value.backward()
+            torch.nn.utils.clip_grad_norm_(self.loss.parameters(), self.dqn.max_grad_norm)
+            self.optimizer.step()
+            self.target.step()
+            losses.append(float(loss_value.detach()))
+        self.actor.eval()
+        return losses
+
+    def policy_file(self, run: Run, counters: dict) -> PolicyFile:
+        """The greedy network and what made it, as a shippable policy file."""
+        vector = self.specs[-1]  # the vector input: the whole observation, or the pixel task's speed
+        weights = self.actor.module[0].module.state_dict()
+        return PolicyFile(task=run.task, algo=run.algo, observation_key=self.keys[0],
+                          observation_names=list(vector.names), low=list(vector.low), high=list(vector.high),
+                          num_actions=self.num_actions, hidden=list(self.dqn.hidden),
+                          state_dict={k: v.clone() for k, v in weights.items()},
+                          config=flatten(run.config), command=run.command, seed=run.seed,
+                          frames=counters["frames"], episodes=counters["episodes"], network=self.dqn.network,
+                          input_keys=list(self.keys),
+                          image_shape=list(self.specs[0].shape) if len(self.specs) > 1 else [])
+
+    def state_dict(self) -> dict:
+        return {"loss": self.loss.state_dict(), "optimizer": self.optimizer.state_dict(),
+                "exploration": self.exploration.state_dict(), "buffer": self.buffer.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.loss.load_state_dict(state["loss"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.exploration.load_state_dict(state["exploration"])
+        self.buffer.load_state_dict(state["buffer"])
+
+
+class Evaluator:
+    """Greedy evaluations on the same episodes each time (so that they compare), in the task config
+    the task's evaluations run in; the best one (success, then return) is kept as ``best.pt``."""
+
+    def __init__(self, run: Run, actor, files: RunFiles):
+        self.record = record(run.task)
+        episodes = run.config.run.eval_episodes
+        self.seed = run.seed + EVAL_SEED_OFFSET
+        self.env = make_env(run.task, self.record.evaluation_task(run.config.task),
+                            min(episodes, run.config.run.num_worlds), self.seed)
+        self.actor, self.episodes, self.files = actor, episodes, files
+        self.columns = [c for c in self.record.columns if c in _LOGGED]  # only the measures that apply to the task
+        rows = files.eval_log.rows
+        self.best = max(((r["success"], r["mean_return"]) for r in rows), default=(-1.0, -np.inf))
+
+    def __call__(self, counters: dict, policy_file) -> dict:
+        """Evaluate now; returns the logged row. ``policy_file()`` gives the policy to keep if best."""
+        self.env.set_seed(self.seed)
+        summary = summarise(run_episodes(self.env, self.actor, self.episodes), self.record.success)
+        row = {"frames": counters["frames"], "episodes": counters["episodes"], "success": summary.success,
+               "mean_return": summary.mean_return, **{c: getattr(summary, c) for c in self.columns}}
+        self.files.eval_log.add(row)
+        if (summary.success, summary.mean_return) > self.best:
+            self.best = (summary.success, summary.mean_return)
+            policy_file().save(self.files.out / "best.pt")
+        return row
+
+    def close(self) -> None:
+        self.env.close()
+
+
+class _Log:
+    """Rows of scalars kept in memory, written out as CSV (atomically) with each checkpoint, so
+    the file always matches the state a resumed run starts from."""
+
+    def __init__(self, path: Path, rows: list[dict] | None = None):
+        self.path, self.rows = path, rows or []
+        self.tb = _tensorboard(path.parent)
+
+    def add(self, row: dict) -> None:
+        self.rows.append(row)
+        if self.tb is not None:
+            for k, v in row.items():
+                if k != "frames":
+                    self.tb.add_scalar(f"{self.path.stem}/{k}", v, row["frames"])
+
+    def write(self) -> None:
+        if not self.rows:
+            return
+        text = io.StringIO()
+        writer = csv.DictWriter(text, fieldnames=list(self.rows[0]))
+        writer.writeheader()
+        writer.writerows(self.rows)
+        write_text_atomically(self.path, text.getvalue())
+
+
+def _tensorboard(folder: Path):
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        return None
+    return SummaryWriter(str(folder / "tensorboard"))
+
+
+class RunFiles:
+    """The run directory: ``config.json``, the CSV logs, ``policy.pt`` and ``state.pt`` (and
+    ``best.pt``, written by the evaluator)."""
+
+    def __init__(self, out: Path, state: dict | None):
+        self.out = out
+        self.train_log = _Log(out / "train.csv", state["train_rows"] if state else None)
+        self.eval_log = _Log(out / "eval.csv", state["eval_rows"] if state else None)
+
+    def write_config(self, run: Run) -> None:
+        self.out.mkdir(parents=True, exist_ok=True)
+        write_text_atomically(self.out / "config.json", json.dumps(
+            {"task": run.task, "algo": run.algo, "seed": run.seed, "command": run.command,
+             "overrides": run.overrides, "config": flatten(run.config)}, indent=2))
+
+    def checkpoint(self, run: Run, learner: Learner, counters: dict) -> None:
+        """The latest policy, the logs and everything a resumed run needs."""
+        learner.policy_file(run, counters).save(self.out / "policy.pt")
+        self.train_log.write()
+        self.eval_log.write()
+        save_state({"task": run.task, "algo": run.algo, "seed": run.seed, "overrides": run.overrides,
+                    **learner.state_dict(), "torch_rng": torch.get_rng_state(), "counters": counters,
+                    "train_rows": self.train_log.rows, "eval_rows": self.eval_log.rows}, self.out / "state.pt")
+
+
+def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str, str] | None = None,
+          command: str = "", resume: bool = False, progress: bool = True) -> TrainResult:
+    """Train the ``task`` policy with ``algo`` ('dqn' or 'ddqn') into ``out``; see the module docstring."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    run, state = start_or_resume(task, algo, seed, out, overrides, command, resume)
+    settings = run.config.run
+    torch.set_num_threads(settings.threads)
+    torch.manual_seed(seed)
+    files = RunFiles(out, state)
+    files.write_config(run)
+
+    counters = {"frames": 0, "episodes": 0, "updates": 0, "seconds": 0.0}
+    if state is not None:
+        counters = state["counters"]
+    # RewardSum before the scaling: the logged episode return is in the task's own units.
+    env = TransformedEnv(make_env(task, run.config.task, settings.num_worlds, seed + counters["frames"]),
+                         Compose(RewardSum(), RewardScaling(loc=0.0, scale=run.config.dqn.reward_scale)))
+    learner = Learner(run, env.action_spec)
+    evaluator = Evaluator(run, learner.greedy, files)
+    if state is not None:
+        learner.load_state_dict(state)
+        torch.set_rng_state(state["torch_rng"])
+
+    def policy_file() -> PolicyFile:
+        return learner.policy_file(run, counters)
+
+    collector = Collector(env, learner.policy, frames_per_batch=settings.frames_per_batch, total_frames=-1,
+                          init_random_frames=max(0, settings.init_random_frames - counters["frames"]))
+    recent: list[float] = []
+    recent_collisions: list[float] = []
+    last_eval = {}
+    next_eval = (counters["frames"] // settings.eval_interval + 1) * settings.eval_interval
+    next_save = (counters["frames"] // settings.checkpoint_interval + 1) * settings.checkpoint_interval
+    started = time.perf_counter() - counters["seconds"]
+    goal, goal_name = (settings.frames, "frames") if settings.frames else (settings.episodes, "episodes")
+    bar = tqdm(total=goal, initial=counters[goal_name], desc=f"{task} {algo} seed {seed}", unit=goal_name[:-1],
+               disable=not progress, mininterval=1.0)
+    for data in collector:
+        # store
+        data = data.reshape(-1)
+        learner.buffer.extend(data.exclude("info", ("next", "info"), "episode_reward", ("next", "episode_reward"),
+                                           "avoidance_intervened"))
+        counters["frames"] += data.numel()
+        learner.exploration.step(data.numel())
+        done = data.get(("next", "done")).reshape(-1)
+        finished = data.get(("next", "episode_reward")).reshape(-1)[done].tolist()
+        recent = (recent + finished)[-20:]
+        crashed = (data.get(("next", "info", "reason")).reshape(-1)[done] == COLLISION).float().tolist()
+        recent_collisions = (recent_collisions + crashed)[-20:]
+        counters["episodes"] += len(finished)
+        # learn
+        losses = []
+        if counters["frames"] >= settings.init_random_frames and len(learner.buffer) >= run.config.dqn.batch_size:
+            losses = learner.update(settings.updates_per_batch)
+            counters["updates"] += len(losses)
+        # log, evaluate, save
+        counters["seconds"] = time.perf_counter() - started
+        if finished:
+            files.train_log.add({"frames": counters["frames"], "episodes": counters["episodes"],
+                                 "seconds": round(counters["seconds"], 1), "epsilon": float(learner.exploration.eps),
+                                 "episode_return": float(np.mean(finished)), "mean_return_20": float(np.mean(recent)),
+                                 "collision_rate_20": float(np.mean(recent_collisions)),
+                                 "loss": float(np.mean(losses)) if losses else float("nan")})
+        if counters["frames"] >= next_eval:
+            last_eval = evaluator(counters, policy_file)
+            next_eval += settings.eval_interval
+        if counters["frames"] >= next_save:
+            files.checkpoint(run, learner, counters)
+            next_save += settings.checkpoint_interval
+        bar.update(min(counters[goal_name], goal) - bar.n)
+        bar.set_postfix(frames=counters["frames"], eps=f"{float(learner.exploration.eps):.2f}",
+                        ret=f"{np.mean(recent):.0f}" if recent else "-", refresh=False)
+        if counters[goal_name] >= goal:
+            break
+    bar.close()
+    collector.shutdown()
+    if not last_eval or last_eval["frames"] != counters["frames"]:
+        last_eval = evaluator(counters, policy_file)
+    files.checkpoint(run, learner, counters)
+    env.close()
+    evaluator.close()
+    return TrainResult(out, counters["frames"], counters["episodes"], counters["seconds"], last_eval)
