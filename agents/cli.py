@@ -17,8 +17,9 @@ import shlex
 import sys
 from pathlib import Path
 
-from agents.evaluation.commands import EVAL_SEED
+from agents.evaluation.episodes import EVAL_SEED
 from agents.registry import REGISTRY, record, trainable
+from mjdrive.roads.town import STRAIGHT_ROUTES
 from mjdrive.rollout import RolloutConfig, run_rollout
 
 
@@ -49,7 +50,7 @@ def _set_threads(threads: int) -> None:
 def _rollout_parser(sub) -> None:
     defaults = RolloutConfig()
     filmed = sorted(REGISTRY)
-    p = sub.add_parser("rollout", help="drive a route and film it (classical controller or a trained policy)",
+    p = sub.add_parser("rollout", allow_abbrev=False, help="drive a route and film it (classical controller or a trained policy)",
                        description="The ego follows a route, driven by the classical controller (pure pursuit "
                                    "steering, PID speed) or by a trained policy; the chase view is written as "
                                    "an H.264 video.")
@@ -89,7 +90,7 @@ def _run_rollout(args) -> int:
     task = None if args.policy == "classical" else record(args.policy)
     route = args.route
     if route is None:
-        route = 3 if args.policy == "pixels" else RolloutConfig.route
+        route = STRAIGHT_ROUTES[0] if args.policy == "pixels" else RolloutConfig.route
     config = RolloutConfig(scene=args.scene or (task.film_scene if task else RolloutConfig.scene), route=route,
                            seconds=args.seconds, out=args.out, width=args.size[0], height=args.size[1],
                            fps=args.fps, seed=args.seed, shadows=args.shadows, sensors=args.sensors,
@@ -139,7 +140,7 @@ def _rollout_policy(task, args):
 # --- train --------------------------------------------------------------------------------
 
 def _train_parser(sub) -> None:
-    p = sub.add_parser("train", help="train a task's policy with DQN or Double DQN",
+    p = sub.add_parser("train", allow_abbrev=False, help="train a task's policy with DQN or Double DQN",
                        description="Train a task's policy with its seed paper's values as defaults: braking or "
                                    "driving (seed 000, Table II), highway (seed 002, Table 3), multilane (seed "
                                    "004), pixels (seed 003) or rays (seed 001). Change any config field with "
@@ -175,7 +176,7 @@ def _run_train(args) -> int:
 # --- eval ---------------------------------------------------------------------------------
 
 def _eval_parser(sub) -> dict[str, argparse.ArgumentParser]:
-    p = sub.add_parser("eval", help="evaluate a task's policy: seed 000's Table 3, seed 002's density sweep, "
+    p = sub.add_parser("eval", allow_abbrev=False, help="evaluate a task's policy: seed 000's Table 3, seed 002's density sweep, "
                                     "seed 004's layer, seeds 003 and 001 beside random actions",
                        description="Evaluate a policy on episodes drawn from --seed, which no training run or "
                                    "test uses. Each task takes its own flags: see `mjdrive eval TASK --help`.")
@@ -183,11 +184,10 @@ def _eval_parser(sub) -> dict[str, argparse.ArgumentParser]:
     parsers = {}
     for name, task in sorted(REGISTRY.items()):
         summary = task.summary or f"the {name} policy's episodes"
-        q = tasks.add_parser(name, help=summary, description=f"Evaluate {summary}.")
+        q = tasks.add_parser(name, help=summary, description=f"Evaluate {summary}.", allow_abbrev=False)
         task.evaluation.add_arguments(q)
         q.add_argument("--seed", type=int, default=EVAL_SEED,
                        help="the seed the evaluation episodes are drawn from (default %(default)s)")
-        q.add_argument("--plots", default="runs/eval", help="folder for the PNG plots (default %(default)s)")
         _threads(q)
         parsers[name] = q
     return parsers
@@ -212,7 +212,7 @@ def _not_applying(flags: list[str], task: str, parsers: dict[str, argparse.Argum
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="mjdrive", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="mjdrive", description=__doc__.splitlines()[0], allow_abbrev=False)
     sub = parser.add_subparsers(dest="command", required=True)
     _rollout_parser(sub)
     _train_parser(sub)

@@ -14,6 +14,7 @@ the helpers for the seed tasks are here.
 
 from __future__ import annotations
 
+import math
 from contextlib import ExitStack
 from dataclasses import replace
 
@@ -37,6 +38,8 @@ def film(record, config: RolloutConfig, policy: Policy, progress: bool = True) -
     """Film ``policy`` in its task for ``config.seconds``. Returns the video path, frames, decisions,
     how it ended and each frame's overlay text (``overlays``)."""
     config.validate()
+    if config.scene != record.film_scene:
+        raise ValueError(f"the {record.name} policy drives the {record.film_scene}: use --scene {record.film_scene}")
     task_config, config = record.film_task(policy.config, config)
     env = make_env(policy.task, task_config, num_worlds=1, seed=config.seed)
     if record.routes:
@@ -101,7 +104,6 @@ def as_configured(task_config, config: RolloutConfig):
 def town_film_task(task_config, config: RolloutConfig):
     """A town-route task on ``config.route`` from its start among the film's traffic, its time limit
     past the film's end."""
-    _need_scene(config, "town", "this policy drives the town's routes")
     return replace(task_config, random_start=False, traffic=config.traffic, pedestrians=config.pedestrians,
                    max_seconds=config.seconds + 1.0, scenery_seed=config.seed), config
 
@@ -109,7 +111,6 @@ def town_film_task(task_config, config: RolloutConfig):
 def highway_film_task(task_config, config: RolloutConfig):
     """A highway task for ``config.seconds`` (the highway's traffic count ``config.traffic``), filmed
     at most at its control rate."""
-    _need_scene(config, "highway", "the highway policies drive the highway")
     task_config = replace(task_config, seconds=config.seconds + 1.0, scenery_seed=config.seed)
     if hasattr(task_config, "vehicles"):
         task_config = replace(task_config, vehicles=(config.traffic,))
@@ -118,24 +119,18 @@ def highway_film_task(task_config, config: RolloutConfig):
 
 def pixels_film_task(task_config, config: RolloutConfig):
     """The pixel policy on ``config.route`` (a straight route) from its start, among ``config.traffic`` cars."""
-    _need_scene(config, "town", "the pixel policy drives the town")
     if config.route not in STRAIGHT_ROUTES:
         raise ValueError(f"the pixel policy drives the straight routes {STRAIGHT_ROUTES}, got --route {config.route}")
-    steps = int(round(config.seconds / (task_config.control_period * task_config.action_repeat))) + 1
+    # The task's own limit lies past the film's end, so the film ends the run, not a truncation.
+    steps = math.ceil(config.seconds / (task_config.control_period * task_config.action_repeat)) + 2
     return replace(task_config, routes=(config.route,), random_start=False, max_steps=steps,
                    traffic=config.traffic, scenery_seed=config.seed), config
 
 
 def rays_film_task(task_config, config: RolloutConfig):
     """The ray policy from the town's corner, for ``config.seconds``."""
-    _need_scene(config, "town", "the ray policy drives the town")
-    decisions = int(round(config.seconds / task_config.decision_period)) + 1
+    decisions = math.ceil(config.seconds / task_config.decision_period) + 2
     return replace(task_config, max_decisions=decisions, scenery_seed=config.seed), config
-
-
-def _need_scene(config: RolloutConfig, scene: str, why: str) -> None:
-    if config.scene != scene:
-        raise ValueError(f"{why}: use --scene {scene}")
 
 
 # --- film_overlay: (text lines, side panel or None) from the decision's td and the task now ----

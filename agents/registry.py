@@ -86,7 +86,8 @@ REGISTRY: dict[str, TaskRecord] = {record.name: record for record in (
     TaskRecord("driving", DrivingTrainConfig, COMPLETED, (*_TOWN_COLUMNS, "mean_return"), RouteEvaluation(),
                POLICY_DIR / "driving_ddqn_seed0.pt", film_task=town_film_task, routes=True,
                summary="seed 000's driving policy (or its guide) over the town's routes: Table 3 and Figs. 7-14"),
-    TaskRecord("supervisor", None, COMPLETED, (*_TOWN_COLUMNS, *_BRAKING_COLUMNS, "interventions", "mean_return"),
+    TaskRecord("supervisor", None, COMPLETED,
+               (*_TOWN_COLUMNS, "median_stop_gap", *_BRAKING_COLUMNS, "interventions", "mean_return"),
                RouteEvaluation(supervisor=True), film_task=town_film_task, film_overlay=supervisor_overlay,
                routes=True, summary="seed 000's supervisor (braking over driving policy) over the town's routes: "
                                     "Table 3 with braking metrics"),

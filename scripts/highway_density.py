@@ -24,8 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.evaluation.commands import EVAL_SEED
-from agents.evaluation.episodes import summarise
+from agents.evaluation.episodes import EVAL_SEED, summarise
 from agents.evaluation.highway import PAPER, density_sweep
 from agents.evaluation.report import plot_collision_rate, plot_density
 from agents.learner.checkpoints import load_state

@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.evaluation.commands import EVAL_SEED
+from agents.evaluation.episodes import EVAL_SEED
 from agents.evaluation.highway import AVOIDANCE_COLUMNS, avoidance_rows
 from agents.evaluation.report import plot_collision_rate, table
 from agents.learner.experiments import train_run

@@ -27,8 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.evaluation.commands import EVAL_SEED
-from agents.evaluation.episodes import Summary, run_episodes, summarise
+from agents.evaluation.episodes import EVAL_SEED, Summary, run_episodes, summarise
 from agents.evaluation.latency import pixel_latency
 from agents.evaluation.report import plot_collision_rate, table
 from agents.learner.checkpoints import load_policy_file

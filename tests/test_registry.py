@@ -18,6 +18,10 @@ from mjdrive.tasks.base import COLLISION, RUNNING, TIME_LIMIT, ObservationSpec, 
 from mjdrive.vehicle import Controls
 from mjdrive.world import World
 
+# Seed 000's two actions and Table I's five (six for the supervisor), highway-env's five meta-actions,
+# seed 003's thirteen steering bins, seed 001's three turns.
+ACTIONS = {"braking": 2, "driving": 5, "supervisor": 6, "highway": 5, "multilane": 5, "pixels": 13, "rays": 3}
+
 
 def test_both_registries_name_the_same_tasks_and_train_names_match_eval_names():
     assert set(REGISTRY) == set(TASKS)
@@ -27,7 +31,7 @@ def test_both_registries_name_the_same_tasks_and_train_names_match_eval_names():
         assert task_class.policy_keys[0] == task_class.observation_key
         specs = task_class.policy_specs(config_class())
         assert list(specs) == list(task_class.policy_keys)  # the policy's inputs, in its order, without a world
-        assert task_class.action_count(config_class()) >= 2
+        assert task_class.action_count(config_class()) == ACTIONS[name]
 
 
 # --- a new task, written as a user would -------------------------------------------------------
@@ -130,7 +134,7 @@ def test_a_new_task_trains_evaluates_and_films_through_the_same_commands(tmp_pat
     video = tmp_path / "cruise.mp4"
     assert main(["rollout", "--policy", "cruise", "--checkpoint", str(run / "policy.pt"), "--seconds", "2",
                  "--size", "160x90", "--out", str(video)]) == 0
-    printed = capsys.readouterr().out
+    printed = capsys.readouterr().out.splitlines()
     assert f"video        {video}" in printed and "frames       40" in printed  # 2 s at 20 fps
     with pytest.raises(ValueError, match="already registered"):
         register_task("cruise", CruiseTask, CruiseConfig)

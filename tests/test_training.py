@@ -66,7 +66,11 @@ def test_evaluation_with_one_seed_gives_the_same_table_twice(tmp_path, capsys, b
                      "--seed", "5", "--plots", str(tmp_path / "plots")]) == 0
         tables.append(capsys.readouterr().out)
     assert tables[0] == tables[1]
-    assert "| ddqn seed 0 (braking.pt) | 4 |" in tables[0]
+    row = next(line for line in tables[0].splitlines() if line.startswith("| ddqn seed 0 (braking.pt) | 4 |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    final_gap, ttc, median_decel, max_decel, jerk = (float(c) for c in cells[4:9])
+    assert 0.0 < final_gap < 8.0 and 0.0 < ttc < 10.0        # m; s: it brakes 12 m short, under 8 m/s
+    assert 0.0 < median_decel <= max_decel < 12.0 and jerk > 0.0  # m/s^2: within what the tyres give
     assert (tmp_path / "plots" / "braking_speed_gap.png").stat().st_size > 0
 
 
@@ -77,6 +81,9 @@ def test_eval_refuses_a_flag_of_another_task_and_names_its_owner(capsys):
     with pytest.raises(SystemExit):
         main(["eval", "highway", "--routes", "2"])
     assert "--routes (a flag of: driving, supervisor) does not apply" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["eval", "braking", "--rand"])  # no abbreviations: --rand is not taken for --random
+    assert "--rand does not apply to `mjdrive eval braking`" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -1,23 +1,20 @@
-"""Braking metrics of an episode: final gap, time to collision at brake onset, peak deceleration and jerk.
+"""Braking metrics of an episode: final gap, gap at standstill, time to collision at brake onset,
+peak deceleration and jerk.
 
-Each episode is given as three per-sample arrays of shape (T,), one entry per
-decision step, recorded as the state *after* that step:
+Each episode is given as three per-sample arrays of shape (T,): sample ``k``
+is the state decision ``k`` was taken in (the last sample: the state the
+episode ended in), ``period`` s apart:
 
 * ``speed`` (m/s): the ego's speed;
-* ``gap`` (m): the bumper-to-obstacle gap (true or perceived);
-* ``braking`` (bool): whether the car was braking at that step.
+* ``gap`` (m): the bumper-to-obstacle gap (as the policy perceived it);
+* ``braking`` (bool): whether decision ``k`` braked (False for the last sample).
 
-Sample ``k`` lies at time ``period * (k + 1)`` s: the state before the first
-step is not recorded, so the start speed is unknown and every derivative is
-taken between recorded samples only.
-
-Where the arrays come from:
-
-* seed 000's braking task (``period`` 0.2 s): ``speed``, ``gap_true`` (or
-  ``d_obs``) and ``braking = action == 0``;
-* the supervisor in town (``period`` 0.05 s): ``speed``, ``d_obs`` (capped at
-  the sensing range) and ``braking = acting != 1`` (0: the braking policy
-  braked, 2: the TTC brake rule braked).
+So the time to collision at an onset is the gap over the speed when braking
+was chosen. :func:`agents.evaluation.episodes.episode_braking` builds the
+arrays from an episode's record: seed 000's braking task (``period`` 0.2 s,
+braking where the action is 0) and the supervisor in town (``period`` 0.05 s,
+braking where the braking policy or the TTC brake acted with an obstacle in
+sight).
 """
 
 from __future__ import annotations
@@ -39,6 +36,8 @@ class BrakingMetrics:
     """Braking metrics of one episode.
 
     final_gap: m, the gap at the episode's last sample.
+    stop_gap: m, the gap where braking first brought the car to a standstill (speed at most
+        ``MOVING_SPEED`` after a brake onset while moving); NaN if it never did.
     ttc_at_onset: s, gap / speed at the first brake onset while moving
         (faster than ``MOVING_SPEED``); NaN if the car never starts braking while
         moving. A gap <= 0 (already touching) gives a TTC <= 0.
@@ -52,6 +51,7 @@ class BrakingMetrics:
     ttc_at_onset: float
     peak_decel: float
     peak_jerk: float
+    stop_gap: float = float("nan")
 
 
 class BrakingTrace(NamedTuple):
@@ -73,7 +73,9 @@ def braking_metrics(speed, gap, braking, period: float) -> BrakingMetrics:
     acceleration = np.diff(speed) / period  # (T-1,) m/s^2, between samples k and k+1
     jerk = np.diff(acceleration) / period  # (T-2,) m/s^3
     onset = brake_onset(speed, braking)
+    stops = [] if onset is None else np.flatnonzero(speed[onset:] <= MOVING_SPEED)
     return BrakingMetrics(
+        stop_gap=float(gap[onset + stops[0]]) if len(stops) else float("nan"),
         final_gap=float(gap[-1]),
         ttc_at_onset=float("nan") if onset is None else float(gap[onset] / speed[onset]),
         peak_decel=float(max(0.0, -acceleration.min())) if acceleration.size else 0.0,
@@ -98,6 +100,7 @@ def summarise_braking(metrics: list[BrakingMetrics]) -> dict[str, float]:
     """Summary over episodes (all NaN for an empty list).
 
     median_final_gap_m: m, median final gap;
+    median_stop_gap_m: m, median gap at standstill over the episodes that stopped;
     median_ttc_at_onset_s: s, median TTC at onset over the episodes where it is finite;
     max_peak_decel_m_s2, median_peak_decel_m_s2: m/s^2, max and median peak deceleration;
     median_peak_jerk_m_s3: m/s^3, median peak jerk over the episodes where it is finite.
@@ -105,6 +108,7 @@ def summarise_braking(metrics: list[BrakingMetrics]) -> dict[str, float]:
     decels = [m.peak_decel for m in metrics]
     return {
         "median_final_gap_m": _median([m.final_gap for m in metrics]),
+        "median_stop_gap_m": _median_of_finite([m.stop_gap for m in metrics]),
         "median_ttc_at_onset_s": _median_of_finite([m.ttc_at_onset for m in metrics]),
         "max_peak_decel_m_s2": float(max(decels)) if decels else float("nan"),
         "median_peak_decel_m_s2": _median(decels),

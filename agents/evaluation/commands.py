@@ -1,8 +1,8 @@
 """How ``mjdrive eval TASK`` evaluates each kind of task: its own flags, its runs, its table and plots.
 
 Every evaluation takes ``--seed`` (the seed its episodes are drawn from, default
-:data:`EVAL_SEED`, which no training run or test uses), ``--threads`` and
-``--plots``; each kind adds only the flags that apply to it:
+:data:`~agents.evaluation.episodes.EVAL_SEED`, which no training run or test
+uses) and ``--threads``; each kind adds only the flags that apply to it:
 
 * :class:`EpisodesEvaluation`: one policy's episodes in one task (braking's random
   placements, pixels and rays beside uniform-random steering, any new task);
@@ -19,8 +19,10 @@ import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
-from agents.evaluation.braking import BrakingTrace, plot_braking
-from agents.evaluation.episodes import episode_braking, run_episodes, summarise
+import numpy as np
+
+from agents.evaluation.braking import plot_braking
+from agents.evaluation.episodes import BRAKING_INPUT, braking_trace, episode_braking, run_episodes, summarise
 from agents.evaluation.highway import AVOIDANCE_COLUMNS, avoidance_rows, density_sweep, density_table
 from agents.evaluation.latency import pixel_latency
 from agents.evaluation.report import table
@@ -30,13 +32,15 @@ from agents.rules.avoidance import AvoidanceConfig
 from mjdrive.envs import make_env
 from mjdrive.tasks import task_config
 
-EVAL_SEED = 2024  # training draws from its run seed and seed + 1_000_003; tests use small seeds
-
 
 def policy_arguments(parser: argparse.ArgumentParser) -> None:
     """--checkpoint and --random: what drives, for every task with one policy file."""
     parser.add_argument("--checkpoint", default=None, help="policy file (default: the shipped one)")
     parser.add_argument("--random", action="store_true", help="uniform-random actions instead of a policy")
+
+
+def plots_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--plots", default="runs/eval", help="folder for the PNG plots (default %(default)s)")
 
 
 def load_policy(record, args) -> Policy:
@@ -68,12 +72,16 @@ class EpisodesEvaluation:
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         policy_arguments(parser)
         parser.add_argument("--episodes", type=int, default=self.episodes, help="default %(default)s")
+        if self.braking:
+            plots_argument(parser)
         if self.latency:
             parser.add_argument("--latency", action="store_true",
                                 help="also time greedy inference per frame on one thread")
 
     def run(self, record, args) -> str:
         _check_episodes(args.episodes)
+        if getattr(args, "latency", False) and args.random:
+            raise ValueError("--latency times a trained policy's network: it does not go with --random")
         policy = load_policy(record, args)
         policies = [policy]
         if self.baseline and policy.actor is not None:  # the baseline acts in the same task config
@@ -83,12 +91,10 @@ class EpisodesEvaluation:
             episodes = self._episodes(p, args)
             braking = None
             if self.braking:
-                braking = [episode_braking(e, p.config.decision_period, "gap_true",
-                                           lambda t: t["action"] == 0) for e in episodes]
-                path = Path(args.plots) / f"{record.name}_speed_gap.png"
-                traces = [BrakingTrace(e.trace["speed"], e.trace["gap_true"], e.trace["action"] == 0)
-                          for e in episodes]
-                plot_braking(path, traces, p.config.decision_period, f"{record.name}: {p.label}")
+                braking = [episode_braking(e, p.config.decision_period, _braked) for e in episodes]
+                path = Path(args.plots) / f"{record.name}_speed_gap{'' if p is policy else '_random'}.png"
+                plot_braking(path, [braking_trace(e, _braked) for e in episodes], p.config.decision_period,
+                             f"{record.name}: {p.label}")
                 lines.append(f"plot         {path}")
             rows.append((p.label, summarise(episodes, record.success, braking=braking)))
         text = [table(rows, record.columns), *lines]
@@ -103,7 +109,7 @@ class EpisodesEvaluation:
         worlds = max(1, min(self.num_worlds, args.episodes))
         env = make_env(policy.task, policy.config, worlds, args.seed)
         try:
-            keys = ("action",) if self.braking else ()
+            keys = ("action", BRAKING_INPUT) if self.braking else ()
             return run_episodes(env, policy.actor_for(env), args.episodes, keys=keys, progress=True,
                                 desc=policy.label)
         finally:
@@ -133,10 +139,12 @@ class RouteEvaluation:
                             help="episodes per route (default %(default)s)")
         parser.add_argument("--traffic", type=int, default=20, help="other cars in town (default %(default)s)")
         parser.add_argument("--pedestrians", type=int, default=30, help="walkers in town (default %(default)s)")
+        plots_argument(parser)
 
     def run(self, record, args) -> str:
         policy = self._policy(record, args)
-        results = drive_routes(policy, args.routes, args.runs, args.seed, args.traffic, args.pedestrians)
+        results = drive_routes(policy, args.routes, args.runs, args.seed, args.traffic, args.pedestrians,
+                               guide=not self.supervisor and args.guide)
         plots = route_plots(Path(args.plots), record.name, results)
         return "\n".join([f"policy       {policy.label}", route_table(record, results),
                           f"plots        {', '.join(str(p) for p in plots)}"])
@@ -192,6 +200,11 @@ class AvoidanceEvaluation:
         policy = load_policy(record, args)
         rows = avoidance_rows(record, policy, args.episodes, args.seed, AvoidanceConfig(enabled=True))
         return table(rows, AVOIDANCE_COLUMNS)
+
+
+def _braked(trace) -> np.ndarray:
+    """The braking task's decisions that braked (action 0)."""
+    return trace["action"] == 0
 
 
 def _check_episodes(episodes: int) -> None:

@@ -18,8 +18,10 @@ from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
-from agents.evaluation.braking import BrakingMetrics, braking_metrics, summarise_braking
+from agents.evaluation.braking import BrakingMetrics, BrakingTrace, braking_metrics, summarise_braking
 from mjdrive.tasks.base import COLLISION, LEFT_MAP, OFF_ROAD, REASONS, STOPPED
+
+EVAL_SEED = 2024  # evaluation episodes' default seed: training draws from its run seed and seed + 1_000_003
 
 
 @dataclass
@@ -72,8 +74,12 @@ def _record(td: TensorDictBase, traces, returns, keys) -> None:
     reward = td.get(("next", "reward")).reshape(-1).numpy()
     returns += reward
     columns = {k: info.get(k).numpy() for k in info.keys()}
-    for key in keys:
-        columns[key] = td.get(key).reshape(len(traces), -1)[:, 0].numpy()
+    for key in keys:  # what the step started from: a policy output, or an observation (entry by entry)
+        values = td.get(key).reshape(len(traces), -1).numpy()
+        if values.shape[1] == 1:
+            columns[key] = values[:, 0]
+        else:
+            columns.update({f"{key}[{i}]": values[:, i] for i in range(values.shape[1])})
     columns["reward"] = reward
     for i, trace in enumerate(traces):
         for k, v in columns.items():
@@ -97,7 +103,8 @@ class Summary:
     mean_abs_phi: float       # rad
     mean_duration: float      # s an episode lasted (highway tasks)
     interventions: float      # a rule's interventions per episode (NaN without a rule)
-    median_final_gap: float   # m at the end of the episodes that stood near the obstacle (braking)
+    median_final_gap: float   # m (true) at the end of the episodes that stood near the obstacle (braking)
+    median_stop_gap: float    # m (perceived) where braking brought the car to a standstill
     median_ttc_at_onset: float  # s: gap / speed when braking began
     median_peak_decel: float  # m/s^2
     max_peak_decel: float     # m/s^2
@@ -127,6 +134,7 @@ def summarise(episodes: list[Episode], success_reason: int, interventions: int |
         mean_duration=float(np.mean(durations)) if durations else float("nan"),
         interventions=interventions / len(episodes) if interventions is not None else float("nan"),
         median_final_gap=float(np.median(gaps)) if gaps else float("nan"),
+        median_stop_gap=brakes.get("median_stop_gap_m", float("nan")),
         median_ttc_at_onset=brakes.get("median_ttc_at_onset_s", float("nan")),
         median_peak_decel=brakes.get("median_peak_decel_m_s2", float("nan")),
         max_peak_decel=brakes.get("max_peak_decel_m_s2", float("nan")),
@@ -140,8 +148,20 @@ def _mean_abs(episodes: list[Episode], key: str) -> float:
     return float(np.mean(np.concatenate([np.abs(e.trace[key]) for e in episodes])))
 
 
-def episode_braking(episode: Episode, period: float, gap_key: str, braking_of) -> BrakingMetrics:
-    """Braking metrics of one episode: speed from its trace, the gap from ``gap_key``, and
-    ``braking_of(trace)`` the (T,) bool of the steps it braked at, ``period`` s apart."""
+BRAKING_INPUT = "braking_observation"  # [d_obs m, v m/s, coll]: what a braking decision was taken on
+
+
+def braking_trace(episode: Episode, braking_of) -> BrakingTrace:
+    """The states an episode's decisions were taken in, and the one it ended in: the braking input's
+    d_obs and speed recorded before each step (``run_episodes(keys=(BRAKING_INPUT, ...))``), then
+    the final step's ``d_obs`` and ``speed``; ``braking_of(trace)`` gives the (T,) bool of the
+    decisions that braked."""
     trace = episode.trace
-    return braking_metrics(trace["speed"], trace[gap_key], braking_of(trace), period)
+    gap = np.append(trace[f"{BRAKING_INPUT}[0]"], trace["d_obs"][-1])
+    speed = np.append(trace[f"{BRAKING_INPUT}[1]"], trace["speed"][-1])
+    return BrakingTrace(speed, gap, np.append(braking_of(trace), False))
+
+
+def episode_braking(episode: Episode, period: float, braking_of) -> BrakingMetrics:
+    """Braking metrics of one episode (see :func:`braking_trace`), decisions ``period`` s apart."""
+    return braking_metrics(*braking_trace(episode, braking_of), period)

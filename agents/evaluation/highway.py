@@ -14,9 +14,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import numpy as np
-
-from agents.evaluation.episodes import Episode, run_episodes, summarise
+from agents.evaluation.episodes import EVAL_SEED, Episode, run_episodes, summarise
 from agents.evaluation.report import table
 from agents.learner.policies import Policy
 from agents.rules.avoidance import AvoidanceConfig, AvoidanceLayer
@@ -43,7 +41,7 @@ def run_highway(policy: Policy, episodes: int, seed: int, vehicles: int | None =
     return done, getattr(actor, "interventions", 0)
 
 
-def density_sweep(policy: Policy, densities=(20, 40, 60, 80), episodes: int = 100, seed: int = 2024,
+def density_sweep(policy: Policy, densities=(20, 40, 60, 80), episodes: int = 100, seed: int = EVAL_SEED,
                   progress: bool = True) -> dict[int, list[Episode]]:
     """Episodes of ``policy`` at each traffic count of ``densities``; count n's from seed ``seed + n``."""
     return {n: run_highway(policy, episodes, seed + n, n, progress=progress)[0] for n in densities}
@@ -76,9 +74,3 @@ def avoidance_rows(record, policy: Policy, episodes: int, seed: int, avoidance: 
 
 
 AVOIDANCE_COLUMNS = ("runs", "collisions", "mean_return", "mean_duration", "interventions")
-
-
-def spread(values) -> str:
-    """'mean ± std' of a list of numbers."""
-    values = np.asarray(values, dtype=float)
-    return f"{values.mean():.1f} ± {values.std():.1f}"

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from agents.evaluation.episodes import EVAL_SEED
 from agents.learner.policies import Policy
 from mjdrive.tasks import make_task
 
@@ -27,7 +28,7 @@ class Latency:
         return self.render_ms + self.network_ms
 
 
-def pixel_latency(policy: Policy, frames: int = 200, seed: int = 2024) -> Latency:
+def pixel_latency(policy: Policy, frames: int = 200, seed: int = EVAL_SEED) -> Latency:
     """Median time per frame of rendering the camera and of the greedy network, one thread: the
     task is driven directly (not through an environment) so that the render can be timed alone."""
     if policy.task != "pixels" or policy.actor is None:

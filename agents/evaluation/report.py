@@ -39,6 +39,7 @@ COLUMNS = {
     "mean_duration": ("mean duration (s)", _number(1)),
     "interventions": ("interventions per episode", _number(1)),
     "median_final_gap": ("median final gap (m)", _number(2)),
+    "median_stop_gap": ("median gap at standstill (m)", _number(2)),
     "median_ttc_at_onset": ("median TTC at brake onset (s)", _number(2)),
     "median_peak_decel": ("median peak decel (m/s^2)", _number(2)),
     "max_peak_decel": ("max peak decel (m/s^2)", _number(2)),

@@ -13,14 +13,16 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import torch
 
-from agents.evaluation.braking import BrakingTrace, plot_braking
-from agents.evaluation.episodes import Episode, episode_braking, run_episodes, summarise
+from agents.evaluation.braking import plot_braking
+from agents.evaluation.episodes import BRAKING_INPUT, Episode, braking_trace, episode_braking, run_episodes, summarise
 from agents.evaluation.report import plot_d_phi, plot_trajectory, table
 from agents.learner.policies import Policy
 from agents.rules.supervisor import DRIVING, TTC_BRAKE
 from mjdrive.envs import make_env
+from mjdrive.perception import PerceptionConfig
 from mjdrive.roads import make_network
 from mjdrive.tasks import DrivingConfig
 from mjdrive.world import DEFAULT_CONTROL_PERIOD
@@ -35,14 +37,15 @@ def town_config(policy: Policy, traffic: int, pedestrians: int) -> DrivingConfig
 
 
 def drive_routes(policy: Policy, routes: int, runs: int, seed: int, traffic: int = 20, pedestrians: int = 30,
-                 progress: bool = True) -> list[tuple[str, list[Episode]]]:
-    """[(route label, its episodes)] of ``policy`` on each of the first ``routes`` town routes."""
+                 progress: bool = True, guide: bool = False) -> list[tuple[str, list[Episode]]]:
+    """[(route label, its episodes)] of ``policy`` on each of the first ``routes`` town routes; with
+    ``guide``, the driving task's pure-pursuit guide drives instead (in ``policy.config``)."""
     if not (1 <= routes <= 3):
         raise ValueError(f"--routes must be in [1, 3] (the town has three), got {routes}")
     if runs < 1:
         raise ValueError(f"--runs must be at least 1, got {runs}")
     config = town_config(policy, traffic, pedestrians)
-    keys = ("acting",) if policy.task == "supervisor" else ()
+    keys = ("acting", BRAKING_INPUT) if policy.task == "supervisor" else ()
     network = make_network("town")
     worlds = max(1, min(NUM_WORLDS, runs))
     results = []
@@ -50,7 +53,7 @@ def drive_routes(policy: Policy, routes: int, runs: int, seed: int, traffic: int
         env = make_env(policy.task, config, worlds, seed + 1000 * route)
         try:
             env.use_routes([route] * worlds)
-            actor = GuidePolicy(env) if policy.label == "guide" else policy.actor_for(env)
+            actor = GuidePolicy(env) if guide else policy.actor_for(env)
             label = f"{route}: {network.route(route).name}"
             results.append((label, run_episodes(env, actor, runs, keys=keys, progress=progress,
                                                 desc=f"{policy.task} route {route}")))
@@ -70,11 +73,17 @@ class GuidePolicy:
         return td
 
 
+def braking_for_obstacles(trace: dict[str, np.ndarray], max_range: float = PerceptionConfig().max_range):
+    """(T,) bool: the supervisor braked (its braking policy or the TTC rule acted) with an obstacle
+    in sight, d_obs short of the sensing range. The braking policy also brakes to hold the town's
+    speed with nothing ahead; those brakes have no time to collision."""
+    return (trace["acting"] != DRIVING) & (trace[f"{BRAKING_INPUT}[0]"] < max_range - 1e-3)
+
+
 def supervisor_braking(episodes: list[Episode]):
     """Each supervisor episode's braking metrics: the speed and the perceived gap d_obs, braking
-    whenever the braking policy or the TTC rule acted."""
-    return [episode_braking(e, DEFAULT_CONTROL_PERIOD, "d_obs", lambda t: t["acting"] != DRIVING)
-            for e in episodes]
+    where :func:`braking_for_obstacles` says so."""
+    return [episode_braking(e, DEFAULT_CONTROL_PERIOD, braking_for_obstacles) for e in episodes]
 
 
 def route_table(record, results: list[tuple[str, list[Episode]]]) -> str:
@@ -106,8 +115,7 @@ def route_plots(folder: Path, name: str, results: list[tuple[str, list[Episode]]
         written += [trajectory, d_phi]
         if name == "supervisor":
             speed_gap = folder / f"{name}_braking_route{k}.png"
-            traces = [BrakingTrace(e.trace["speed"], e.trace["d_obs"], e.trace["acting"] != DRIVING)
-                      for e in episodes]
+            traces = [braking_trace(e, braking_for_obstacles) for e in episodes]
             plot_braking(speed_gap, traces, DEFAULT_CONTROL_PERIOD, f"{name}, route {label}: speed and d_obs")
             written.append(speed_gap)
     return written

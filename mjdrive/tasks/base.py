@@ -9,6 +9,7 @@ adapter (:mod:`mjdrive.envs`) batches tasks through :class:`Task` alone.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable, Protocol
 
@@ -221,8 +222,8 @@ def summed(terms: dict[str, float]) -> tuple[float, dict[str, float]]:
 
 
 def decisions_in(seconds: float, decision_period: float) -> int:
-    """Whole decisions in ``seconds`` (at least one)."""
-    return max(1, int(round(seconds / decision_period)))
+    """The decisions an episode of ``seconds`` lasts: rounded up to whole decisions (at least one)."""
+    return max(1, math.ceil(seconds / decision_period - 1e-9))
 
 
 def observation_vector(spec: ObservationSpec, values: dict[str, float]) -> np.ndarray:

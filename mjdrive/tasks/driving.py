@@ -18,7 +18,8 @@ the traffic model), standing in for the braking policy of the supervisor.
 :class:`SupervisorTask` is the same drive with the front camera on: it also
 emits the braking task's observation [d_obs, v, coll], d_obs from perception
 (or from a red stop line ahead, whichever is closer), takes all six Table I
-actions, and no rule brakes for it.
+actions, and no rule brakes for it (``SupervisorConfig.brake_for_traffic`` is
+off: the braking policy does).
 
 Episodes end (terminated) on a collision, at the route's end, or off the road,
 and are truncated at ``max_seconds``.
@@ -262,11 +263,9 @@ class SupervisorConfig(DrivingConfig):
         """The supervisor's drive for a driving policy trained in ``trained`` (its observation and
         action settings kept), with the supervisor's defaults and then ``changes``."""
         shared = {f.name: getattr(trained, f.name) for f in fields(DrivingConfig)}
-        own = {f.name: f.default for f in fields(cls) if f.name in _SUPERVISOR_DEFAULTS}
-        return cls(**{**shared, **own, **changes})
-
-
-_SUPERVISOR_DEFAULTS = ("random_start", "traffic", "pedestrians", "max_seconds", "brake_for_traffic")
+        drive = {f.name: getattr(cls, f.name) for f in fields(cls) if getattr(cls, f.name, None) != getattr(
+            DrivingConfig, f.name, None)}  # the fields whose defaults this class changes
+        return cls(**{**shared, **drive, **changes})
 
 
 class SupervisorTask(DrivingTask):
