@@ -1,15 +1,20 @@
 """Test-wide settings and shared stand-ins.
 
-Rendering is headless EGL, chosen before any test imports MuJoCo. The stand-in policy files
-are small networks with known weights, so that tests can reason about what they choose.
+Rendering is headless EGL, chosen before any test imports MuJoCo. Each test process uses one
+torch thread: the suite runs in two processes (``pytest -n 2``) on two cores, and two processes
+with two threads each were measured many times slower. The stand-in policy files are small
+networks with known weights, so that tests can reason about what they choose.
 """
 
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import pytest  # noqa: E402
 import torch  # noqa: E402
+
+torch.set_num_threads(1)
 
 
 def make_policy_file(task: str, seed: int = 0, hidden=(8, 8)):

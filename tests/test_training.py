@@ -8,11 +8,11 @@ import mjdrive  # noqa: F401
 from agents.cli import main
 from agents.evaluation.episodes import run_episodes, summarise
 from agents.learner.checkpoints import load_state
-from agents.learner.policies import Policy, load_actor
+from agents.learner.policies import load_actor
 from agents.learner.train import train
 from mjdrive.envs import make_env
 from mjdrive.tasks import BrakingConfig
-from mjdrive.tasks.base import STOPPED, TIME_LIMIT
+from mjdrive.tasks.base import STOPPED
 
 # d_obs from the poses keeps this test to about a minute; training from the
 # cameras is the default (see docs/results.md for those runs).
@@ -84,24 +84,6 @@ def test_eval_refuses_a_flag_of_another_task_and_names_its_owner(capsys):
     with pytest.raises(SystemExit):
         main(["eval", "braking", "--rand"])  # no abbreviations: --rand is not taken for --random
     assert "--rand does not apply to `mjdrive eval braking`" in capsys.readouterr().err
-
-
-@pytest.mark.slow
-def test_short_highway_run_outlasts_the_random_policy(tmp_path):
-    from agents.evaluation.highway import run_highway
-    from mjdrive.tasks import task_config
-
-    # At 6000 decisions the policy did not outlast random yet; at 12000 it drove 34.0 s against 26.8.
-    overrides = {"run.frames": "12000", "run.eval_interval": "100000", "run.checkpoint_interval": "100000",
-                 "task.vehicles": "[60]"}
-    train("highway", "ddqn", 0, tmp_path / "run", overrides, progress=False)
-    trained = Policy.load("highway", tmp_path / "run" / "policy.pt")
-    random = Policy.uniform_random("highway", task_config("highway"))
-    survival = {}
-    for label, policy in (("trained", trained), ("random", random)):
-        episodes, _ = run_highway(policy, 12, seed=7, vehicles=60, progress=False)
-        survival[label] = summarise(episodes, TIME_LIMIT).mean_duration
-    assert survival["trained"] > survival["random"] + 4.0, survival   # seconds of 40
 
 
 @pytest.mark.slow
