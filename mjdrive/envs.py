@@ -79,7 +79,7 @@ class TaskEnv(EnvBase):
         )
 
     def set_control_step_hook(self, hook) -> None:
-        """Call ``hook(task)`` after every control period of every world (films, rules); None removes it."""
+        """Call ``hook(task)`` after every control period of every world (films, a rule that watches each period); None removes it."""
         for task in self.tasks:
             task.on_control_step = hook
 

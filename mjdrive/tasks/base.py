@@ -85,7 +85,7 @@ class Task(Protocol):
     num_actions: int
     info_keys: tuple[str, ...]                              # the float entries of StepResult.info
     world: object                                           # its World
-    on_control_step: Callable[[Task], None] | None          # called after every control period (films, rules)
+    on_control_step: Callable[[Task], None] | None          # called after every control period (films)
 
     @classmethod
     def policy_specs(cls, config) -> dict[str, ObservationSpec | ImageSpec]: ...
