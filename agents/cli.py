@@ -119,17 +119,13 @@ def _check_rollout_flags(args) -> None:
 
 
 def _rollout_policy(task, args):
-    from agents.learner.policies import Policy
+    from agents.evaluation.commands import load_policy
 
     if task.name == "supervisor":
         from agents.rules.supervisor import BRAKING_POLICY, DRIVING_POLICY, load_supervisor
 
         return load_supervisor(args.braking or BRAKING_POLICY, args.driving or DRIVING_POLICY)
-    path = args.checkpoint or task.shipped
-    if path is None:
-        raise ValueError(f"no {task.name} policy is shipped: pass --checkpoint")
-    policy = Policy.load(task.name, path)
-    policy.config = task.evaluation_task(policy.config)
+    policy = load_policy(task, args)
     if args.avoidance:
         from agents.rules.avoidance import AvoidanceConfig, AvoidanceLayer
 

@@ -44,9 +44,9 @@ def plots_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def load_policy(record, args) -> Policy:
-    """The policy ``args`` ask for (--checkpoint, the shipped file, or --random), in the task config
-    the task's evaluations run in."""
-    if args.random:
+    """The policy ``args`` ask for (--checkpoint, the shipped file, or --random where the command
+    has it), in the task config the task's evaluations run in."""
+    if getattr(args, "random", False):
         return Policy.uniform_random(record.name, record.evaluation_task(task_config(record.name)))
     path = args.checkpoint or record.shipped
     if path is None:
