@@ -37,6 +37,14 @@ def _threads(parser: argparse.ArgumentParser) -> None:
                              "cores were measured many times slower)")
 
 
+def _parallel(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--workers", type=int, default=1,
+                        help=f"processes to {what} in, one core each (default %(default)s: this process)")
+    parser.add_argument("--ray", action="store_true",
+                        help=f"{what} on Ray (also when RAY_ADDRESS is set): the cluster ray.init() joins, "
+                             "else a local one of --workers CPUs; needs the ray extra")
+
+
 def _set_threads(threads: int) -> None:
     import torch
 
@@ -147,6 +155,10 @@ def _train_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="run directory (default runs/TASK_ALGO_seedS)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    _parallel(p, "collect")
+    p.add_argument("--device", default=None,
+                   help="the learner's device: networks, loss and replay storage (cpu, cuda, cuda:1; "
+                        "default run.device, cpu); the worlds stay on the CPU")
     p.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides")
 
 
@@ -158,6 +170,12 @@ def _run_train(args) -> int:
     overrides = parse_overrides(args.overrides)
     if args.frames:
         overrides["run.frames"] = str(args.frames)
+    if args.workers != 1:
+        overrides["run.workers"] = str(args.workers)
+    if args.ray:
+        overrides["run.ray"] = "true"
+    if args.device is not None:
+        overrides["run.device"] = args.device
     out = Path(args.out or f"runs/{args.task}_{args.algo}_seed{args.seed}")
     command = "mjdrive " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
     result = train(args.task, args.algo, args.seed, out, overrides, command=command, resume=args.resume)
@@ -185,14 +203,18 @@ def _eval_parser(sub) -> dict[str, argparse.ArgumentParser]:
         q.add_argument("--seed", type=int, default=EVAL_SEED,
                        help="the seed the evaluation episodes are drawn from (default %(default)s)")
         _threads(q)
+        _parallel(q, "run the episodes")
         parsers[name] = q
     return parsers
 
 
 def _run_eval(args) -> int:
+    from agents.evaluation.workers import EpisodeRunner
+
     _set_threads(args.threads)
     task = record(args.task)
-    print(task.evaluation.run(task, args))
+    with EpisodeRunner(args.workers, args.ray) as runner:
+        print(task.evaluation.run(task, args, runner))
     return 0
 
 

@@ -11,8 +11,9 @@ images) ...), ``action`` (an index into the task's actions),
 ``reward``, ``done``/``terminated``/``truncated``, and ``info`` (what each
 step did: ``reason``, speed, d, ... as floats) for evaluation.
 
-Beside torchrl's API: :meth:`TaskEnv.use_routes` fixes the town route each
-world resets onto, :meth:`TaskEnv.set_control_step_hook` lets a film or a
+Beside torchrl's API: :meth:`TaskEnv.plan_episodes` gives the seeds of the
+next episodes (so an evaluation split over processes replays the same ones),
+:meth:`TaskEnv.use_routes` fixes the town route each world resets onto, :meth:`TaskEnv.set_control_step_hook` lets a film or a
 rule see every control period, and :meth:`TaskEnv.call` reads a task's own
 state for a baseline (the driving task's guide).
 """
@@ -46,9 +47,12 @@ class TaskFactory:
 class TaskEnv(EnvBase):
     """``num_worlds`` instances of one task as a batched torchrl environment.
 
-    Each episode's randomness comes from a seed drawn from the environment's
-    generator (set by :meth:`set_seed`), so a seeded environment replays the
-    same episodes.
+    Each episode's randomness comes from one seed: the next one of a plan
+    (:meth:`plan_episodes`), or else one drawn from the environment's generator
+    (set by :meth:`set_seed`), so a seeded environment replays the same
+    episodes. :attr:`episode_index` says which episode each world is in: resets
+    are numbered in order from 0 (a plan restarts the count), and a world past
+    the end of its plan is at -1.
     """
 
     def __init__(self, factory: TaskFactory, num_worlds: int = 1, seed: int = 0):
@@ -63,6 +67,9 @@ class TaskEnv(EnvBase):
         self._last = {key: np.zeros((num_worlds, *spec.shape), _dtype_of(spec))
                       for key, spec in first.observation_specs.items()}
         self._routes: list[int | None] = [None] * num_worlds
+        self._plan: list[int] | None = None
+        self._resets = 0
+        self.episode_index = [-1] * num_worlds
 
     def _make_specs(self, task) -> None:
         b = self.batch_size
@@ -88,6 +95,13 @@ class TaskEnv(EnvBase):
         state (the driving task's ``guide_action``)."""
         return [getattr(task, method)() for task in self.tasks]
 
+    def plan_episodes(self, seeds: list[int] | None) -> None:
+        """The seeds of the next episodes, in the order worlds reset (episode k of the plan gets
+        ``seeds[k]``); worlds that reset past its end draw from the generator, at index -1.
+        None goes back to the generator alone."""
+        self._plan = None if seeds is None else [int(s) for s in seeds]
+        self._resets = 0
+
     def use_routes(self, routes: list[int | None]) -> None:
         """Fix the route each world resets onto (driving tasks); None draws from the config."""
         if len(routes) != len(self.tasks):
@@ -98,6 +112,7 @@ class TaskEnv(EnvBase):
 
     def _set_seed(self, seed: int | None) -> None:
         self._rng = np.random.default_rng(seed)
+        self._resets = 0
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         n = len(self.tasks)
@@ -105,7 +120,7 @@ class TaskEnv(EnvBase):
         if tensordict is not None and "_reset" in tensordict:
             mask = tensordict.get("_reset").reshape(n).numpy()
         for i in np.flatnonzero(mask):
-            seed = int(self._rng.integers(2**31))
+            seed = self._next_seed(i)
             observations = self.tasks[i].reset(seed, route=self._routes[i])
             for key, value in observations.items():
                 self._last[key][i] = value
@@ -115,6 +130,18 @@ class TaskEnv(EnvBase):
         return TensorDict({**out, "info": TensorDict(info, batch_size=[n]),
                            "done": false, "terminated": false.clone(), "truncated": false.clone()},
                           batch_size=self.batch_size)
+
+    def _next_seed(self, world: int) -> int:
+        """The seed of ``world``'s next episode, and its index in :attr:`episode_index`."""
+        k, self._resets = self._resets, self._resets + 1
+        if self._plan is None:
+            self.episode_index[world] = k
+            return int(self._rng.integers(2**31))
+        if k < len(self._plan):
+            self.episode_index[world] = k
+            return self._plan[k]
+        self.episode_index[world] = -1
+        return int(self._rng.integers(2**31))
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         n = len(self.tasks)

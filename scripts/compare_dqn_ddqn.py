@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.evaluation.episodes import run_episodes, summarise
+from agents.evaluation.episodes import episode_seeds, run_episodes, summarise
 from agents.evaluation.town import drive_routes
 from agents.learner.checkpoints import load_policy_file
 from agents.learner.policies import Policy
@@ -59,7 +59,7 @@ def evaluate(task: str, algo: str, seed: int, runs: int) -> dict[str, float]:
     if task == "braking":  # random placements, four worlds at a time
         env = make_env("braking", policy.config, max(1, min(4, runs)), 100)
         try:
-            episodes = run_episodes(env, policy.actor_for(env), runs)
+            episodes = run_episodes(env, policy.actor_for(env), episode_seeds(100, runs))
         finally:
             env.close()
     else:

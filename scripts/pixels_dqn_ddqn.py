@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.evaluation.episodes import EVAL_SEED, Summary, run_episodes, summarise
+from agents.evaluation.episodes import EVAL_SEED, Summary, episode_seeds, run_episodes, summarise
 from agents.evaluation.latency import pixel_latency
 from agents.evaluation.report import plot_collision_rate, table
 from agents.learner.checkpoints import load_policy_file
@@ -62,7 +62,7 @@ def episodes_of(policy: Policy, episodes: int) -> list:
     pixels``: every policy meets the same starts and traffic)."""
     env = make_env("pixels", policy.config, 1, EVAL_SEED)
     try:
-        return run_episodes(env, policy.actor_for(env), episodes, desc=policy.label)
+        return run_episodes(env, policy.actor_for(env), episode_seeds(EVAL_SEED, episodes), desc=policy.label)
     finally:
         env.close()
 

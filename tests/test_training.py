@@ -6,7 +6,7 @@ from torchrl.envs.utils import RandomPolicy
 
 import mjdrive  # noqa: F401
 from agents.cli import main
-from agents.evaluation.episodes import run_episodes, summarise
+from agents.evaluation.episodes import episode_seeds, run_episodes, summarise
 from agents.learner.checkpoints import load_state
 from agents.learner.policies import load_actor
 from agents.learner.train import train
@@ -28,7 +28,7 @@ def test_small_braking_run_beats_the_random_policy(tmp_path):
     def evaluate(actor_or_none):
         env = make_env("braking", BrakingConfig(ground_truth=True), num_worlds=4, seed=123)
         policy = actor_or_none or RandomPolicy(env.action_spec)
-        summary = summarise(run_episodes(env, policy, 20), STOPPED)
+        summary = summarise(run_episodes(env, policy, episode_seeds(123, 20)), STOPPED)
         env.close()
         return summary
 

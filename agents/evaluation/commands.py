@@ -2,7 +2,9 @@
 
 Every evaluation takes ``--seed`` (the seed its episodes are drawn from, default
 :data:`~agents.evaluation.episodes.EVAL_SEED`, which no training run or test
-uses) and ``--threads``; each kind adds only the flags that apply to it:
+uses), ``--threads``, and ``--workers``/``--ray`` (where its episodes run: an
+:class:`~agents.evaluation.workers.EpisodeRunner`, the same numbers everywhere);
+each kind adds only the flags that apply to it:
 
 * :class:`EpisodesEvaluation`: one policy's episodes in one task (braking's random
   placements, pixels and rays beside uniform-random steering, any new task);
@@ -22,14 +24,14 @@ from pathlib import Path
 import numpy as np
 
 from agents.evaluation.braking import plot_braking
-from agents.evaluation.episodes import BRAKING_INPUT, braking_trace, episode_braking, run_episodes, summarise
+from agents.evaluation.episodes import BRAKING_INPUT, braking_trace, episode_braking, episode_seeds, summarise
 from agents.evaluation.highway import AVOIDANCE_COLUMNS, avoidance_rows, density_sweep, density_table
 from agents.evaluation.latency import pixel_latency
 from agents.evaluation.report import table
 from agents.evaluation.town import drive_routes, route_plots, route_table
+from agents.evaluation.workers import EpisodeJob, EpisodeRunner
 from agents.learner.policies import Policy
 from agents.rules.avoidance import AvoidanceConfig
-from mjdrive.envs import make_env
 from mjdrive.tasks import task_config
 
 
@@ -78,7 +80,7 @@ class EpisodesEvaluation:
             parser.add_argument("--latency", action="store_true",
                                 help="also time greedy inference per frame on one thread")
 
-    def run(self, record, args) -> str:
+    def run(self, record, args, runner: EpisodeRunner) -> str:
         _check_episodes(args.episodes)
         if getattr(args, "latency", False) and args.random:
             raise ValueError("--latency times a trained policy's network: it does not go with --random")
@@ -88,7 +90,7 @@ class EpisodesEvaluation:
             policies.append(Policy.uniform_random(record.name, policy.config))
         rows, lines = [], []
         for p in policies:
-            episodes = self._episodes(p, args)
+            episodes = self._episodes(p, args, runner)
             braking = None
             if self.braking:
                 braking = [episode_braking(e, p.config.decision_period, _braked) for e in episodes]
@@ -105,15 +107,10 @@ class EpisodesEvaluation:
                         f"{latency.frames} frames; seed 003's budget 50 ms)")
         return "\n".join(text)
 
-    def _episodes(self, policy: Policy, args):
-        worlds = max(1, min(self.num_worlds, args.episodes))
-        env = make_env(policy.task, policy.config, worlds, args.seed)
-        try:
-            keys = ("action", BRAKING_INPUT) if self.braking else ()
-            return run_episodes(env, policy.actor_for(env), args.episodes, keys=keys, progress=True,
-                                desc=policy.label)
-        finally:
-            env.close()
+    def _episodes(self, policy: Policy, args, runner: EpisodeRunner):
+        keys = ("action", BRAKING_INPUT) if self.braking else ()
+        job = EpisodeJob(policy, keys, num_worlds=self.num_worlds)
+        return runner.run(job, episode_seeds(args.seed, args.episodes), desc=policy.label)
 
 
 @dataclass(frozen=True)
@@ -141,10 +138,10 @@ class RouteEvaluation:
         parser.add_argument("--pedestrians", type=int, default=30, help="walkers in town (default %(default)s)")
         plots_argument(parser)
 
-    def run(self, record, args) -> str:
+    def run(self, record, args, runner: EpisodeRunner) -> str:
         policy = self._policy(record, args)
         results = drive_routes(policy, args.routes, args.runs, args.seed, args.traffic, args.pedestrians,
-                               guide=not self.supervisor and args.guide)
+                               guide=not self.supervisor and args.guide, runner=runner)
         plots = route_plots(Path(args.plots), record.name, results)
         return "\n".join([f"policy       {policy.label}", route_table(record, results),
                           f"plots        {', '.join(str(p) for p in plots)}"])
@@ -174,15 +171,16 @@ class DensityEvaluation:
         parser.add_argument("--avoidance", action="store_true",
                             help="also compare seed 004's collision-avoidance layer at the highest density")
 
-    def run(self, record, args) -> str:
+    def run(self, record, args, runner: EpisodeRunner) -> str:
         _check_episodes(args.episodes)
         if any(not 0 <= n <= 200 for n in args.densities):
             raise ValueError(f"--densities must be vehicle counts in [0, 200], got {args.densities}")
         policy = load_policy(record, args)
-        text = [f"policy       {policy.label}",
-                density_table(record, density_sweep(policy, tuple(args.densities), args.episodes, args.seed))]
+        sweep = density_sweep(policy, tuple(args.densities), args.episodes, args.seed, runner=runner)
+        text = [f"policy       {policy.label}", density_table(record, sweep)]
         if args.avoidance:
-            rows = avoidance_rows(record, policy, args.episodes, args.seed, vehicles=max(args.densities))
+            rows = avoidance_rows(record, policy, args.episodes, args.seed, vehicles=max(args.densities),
+                                  runner=runner)
             text += [f"collision-avoidance layer at {max(args.densities)} vehicles", table(rows, AVOIDANCE_COLUMNS)]
         return "\n".join(text)
 
@@ -195,10 +193,10 @@ class AvoidanceEvaluation:
         policy_arguments(parser)
         parser.add_argument("--episodes", type=int, default=100, help="episodes per row (default %(default)s)")
 
-    def run(self, record, args) -> str:
+    def run(self, record, args, runner: EpisodeRunner) -> str:
         _check_episodes(args.episodes)
         policy = load_policy(record, args)
-        rows = avoidance_rows(record, policy, args.episodes, args.seed, AvoidanceConfig(enabled=True))
+        rows = avoidance_rows(record, policy, args.episodes, args.seed, AvoidanceConfig(enabled=True), runner=runner)
         return table(rows, AVOIDANCE_COLUMNS)
 
 

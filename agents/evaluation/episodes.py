@@ -1,7 +1,7 @@
 """Running a policy for whole episodes, and the one result type every evaluation reports.
 
-:func:`run_episodes` steps a (batched) environment with a policy until it has
-the number of episodes asked for, and keeps each episode's per-step record
+:func:`run_episodes` steps a (batched) environment with a policy for one
+episode per seed of :func:`episode_seeds`, and keeps each episode's per-step record
 (the ``info`` entries: speed, d, phi, position, ..., plus any policy outputs
 asked for, such as ``action`` or ``acting``). :func:`summarise` reduces a set
 of episodes to a :class:`Summary`, whose fields are the columns of every
@@ -24,11 +24,20 @@ from mjdrive.tasks.base import COLLISION, LEFT_MAP, OFF_ROAD, REASONS, STOPPED
 EVAL_SEED = 2024  # evaluation episodes' default seed: training draws from its run seed and seed + 1_000_003
 
 
+def episode_seeds(seed: int, count: int) -> list[int]:
+    """The seeds of ``count`` evaluation episodes drawn from ``seed``: episode k's seed is the k-th
+    draw of ``numpy.random.default_rng(seed)``, the stream a seeded :class:`~mjdrive.envs.TaskEnv`
+    draws from, so episode k is the same in one world, in several and in any worker."""
+    rng = np.random.default_rng(seed)
+    return [int(rng.integers(2**31)) for _ in range(count)]
+
+
 @dataclass
 class Episode:
-    """One finished episode: its return, length (steps), why it ended and its per-step record."""
+    """One finished episode: its index in the evaluation's plan, return, length (steps), why it
+    ended and its per-step record."""
 
-    world: int
+    index: int
     ret: float
     length: int
     reason: int
@@ -39,34 +48,67 @@ class Episode:
         return REASONS[self.reason]
 
 
-def run_episodes(env, policy, episodes: int, keys: tuple[str, ...] = (), progress: bool = False,
+def run_episodes(env, policy, seeds, keys: tuple[str, ...] = (), progress=False,
                  desc: str = "evaluating") -> list[Episode]:
-    """Run ``policy`` greedily in ``env`` until ``episodes`` episodes have ended.
+    """Run ``policy`` greedily in ``env`` for one episode per seed of ``seeds`` (see
+    :func:`episode_seeds`); the episodes in the order of their seeds.
 
-    Each world's episodes are returned in the order they ended; ``keys`` are
-    extra tensordict entries (e.g. ``action``, ``acting``) recorded per step beside ``info``.
+    The env's worlds take the seeds in the order they reset; worlds left over at the end run
+    extra episodes that are dropped. ``keys`` are extra tensordict entries (e.g. ``action``,
+    ``acting``) recorded per step beside ``info``. ``progress`` is True for a bar of its own or a
+    callable called once per finished episode. A policy part with ``begin_episode(world, seed)``
+    (uniform-random actions) hears of each new episode, so that its draws follow the seed.
     """
+    seeds = [int(s) for s in seeds]
     n = env.batch_size[0]
     traces: list[dict[str, list]] = [{} for _ in range(n)]
     returns = np.zeros(n)
-    done_episodes: list[Episode] = []
-    bar = tqdm(total=episodes, desc=desc, unit="episode", disable=not progress, leave=False)
+    finished: dict[int, Episode] = {}
+    starters = _episode_starters(policy)
+    bar = None
+    if not callable(progress):
+        bar = tqdm(total=len(seeds), desc=desc, unit="episode", disable=not progress, leave=False)
+        progress = bar.update
+    env.plan_episodes(seeds)
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         td = env.reset()
-        while len(done_episodes) < episodes:
+        running = _begin(env, starters, list(range(n)), seeds)
+        while len(finished) < len(seeds):
             td = policy(td)
             td, next_td = env.step_and_maybe_reset(td)
             _record(td, traces, returns, keys)
-            done = td.get(("next", "done")).reshape(n).numpy()
-            for i in np.flatnonzero(done):
+            done = np.flatnonzero(td.get(("next", "done")).reshape(n).numpy())
+            for i in done:
                 trace = {k: np.asarray(v) for k, v in traces[i].items()}
-                reason = int(trace["reason"][-1])
-                done_episodes.append(Episode(i, float(returns[i]), len(trace["reason"]), reason, trace))
+                if running[i] >= 0:
+                    finished[running[i]] = Episode(running[i], float(returns[i]), len(trace["reason"]),
+                                                   int(trace["reason"][-1]), trace)
+                    progress(1)
                 traces[i], returns[i] = {}, 0.0
-                bar.update(1)
+            running = _begin(env, starters, done, seeds, running)
             td = next_td
-    bar.close()
-    return done_episodes[:episodes]
+    env.plan_episodes(None)
+    if bar is not None:
+        bar.close()
+    return [finished[k] for k in range(len(seeds))]
+
+
+def _episode_starters(policy) -> list:
+    """The parts of ``policy`` (itself, or its torch submodules) with ``begin_episode``."""
+    parts = policy.modules() if isinstance(policy, torch.nn.Module) else [policy]
+    return [part for part in parts if hasattr(part, "begin_episode")]
+
+
+def _begin(env, starters, worlds, seeds, running=None) -> list[int]:
+    """The plan index each world now runs (-1: an extra episode), after telling ``starters``
+    of the episodes the ``worlds`` just reset into."""
+    running = list(env.episode_index) if running is None else running
+    for i in worlds:
+        running[i] = env.episode_index[i]
+        seed = seeds[running[i]] if running[i] >= 0 else -1 - int(i)
+        for part in starters:
+            part.begin_episode(int(i), seed)
+    return running
 
 
 def _record(td: TensorDictBase, traces, returns, keys) -> None:

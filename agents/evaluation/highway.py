@@ -5,8 +5,8 @@ Seed 002 (section 4.3) evaluates 20 deterministic episodes at each of 20, 40,
 60 and 80 vehicles and reports mean reward, mean duration and success (40 s
 without a crash), Tables 4-7. Twenty episodes pin a success rate to about
 +-9 points, so the sweep runs more and reports the first 20 beside all of them.
-Episodes run one world at a time, so episode k has the same seed (the same
-traffic) for every policy evaluated with the same ``seed``. Seed 004's layer
+Episode k has seed k of :func:`~agents.evaluation.episodes.episode_seeds` (the
+same traffic) for every policy evaluated with the same ``seed``, wherever it runs. Seed 004's layer
 is compared on the same episodes without and with it (:func:`avoidance_rows`).
 """
 
@@ -14,37 +14,35 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from agents.evaluation.episodes import EVAL_SEED, Episode, run_episodes, summarise
+from agents.evaluation.episodes import EVAL_SEED, Episode, episode_seeds, summarise
 from agents.evaluation.report import table
+from agents.evaluation.workers import EpisodeJob, EpisodeRunner
 from agents.learner.policies import Policy
-from agents.rules.avoidance import AvoidanceConfig, AvoidanceLayer
-from mjdrive.envs import make_env
+from agents.rules.avoidance import AvoidanceConfig
 
 # Seed 002, Tables 4-7: vehicles -> (mean reward, mean duration s, success rate).
+INTERVENED = "avoidance_intervened"  # the layer's per-decision mark, recorded to count its interventions
 PAPER = {20: (35.61, 36.3, 0.901), 40: (34.46, 37.95, 0.949), 60: (26.53, 33.85, 0.846), 80: (19.30, 24.4, 0.61)}
 
 
 def run_highway(policy: Policy, episodes: int, seed: int, vehicles: int | None = None,
-                avoidance: AvoidanceConfig | None = None, progress: bool = True) -> tuple[list[Episode], int]:
-    """(episodes, the avoidance layer's interventions) of ``policy`` in its task, one world at a
-    time; ``vehicles`` fixes the traffic count (highway)."""
+                avoidance: AvoidanceConfig | None = None, progress: bool = True,
+                runner: EpisodeRunner | None = None) -> tuple[list[Episode], int]:
+    """(episodes, the avoidance layer's interventions over them) of ``policy`` in its task, drawn
+    from ``seed``; ``vehicles`` fixes the traffic count (highway)."""
     config = policy.config if vehicles is None else replace(policy.config, vehicles=(vehicles,))
-    env = make_env(policy.task, config, num_worlds=1, seed=seed)
-    try:
-        actor = policy.actor_for(env)
-        if avoidance is not None and avoidance.enabled:
-            actor = AvoidanceLayer(actor, avoidance)
-        desc = f"{policy.task} {policy.label}" + (f" {vehicles} vehicles" if vehicles is not None else "")
-        done = run_episodes(env, actor, episodes, progress=progress, desc=desc)
-    finally:
-        env.close()
-    return done, getattr(actor, "interventions", 0)
+    layered = avoidance is not None and avoidance.enabled
+    job = EpisodeJob(replace(policy, config=config), keys=(INTERVENED,) if layered else (),
+                     avoidance=avoidance if layered else None)
+    desc = f"{policy.task} {policy.label}" + (f" {vehicles} vehicles" if vehicles is not None else "")
+    done = (runner or EpisodeRunner()).run(job, episode_seeds(seed, episodes), progress, desc)
+    return done, int(sum(e.trace[INTERVENED].sum() for e in done)) if layered else 0
 
 
 def density_sweep(policy: Policy, densities=(20, 40, 60, 80), episodes: int = 100, seed: int = EVAL_SEED,
-                  progress: bool = True) -> dict[int, list[Episode]]:
+                  progress: bool = True, runner: EpisodeRunner | None = None) -> dict[int, list[Episode]]:
     """Episodes of ``policy`` at each traffic count of ``densities``; count n's from seed ``seed + n``."""
-    return {n: run_highway(policy, episodes, seed + n, n, progress=progress)[0] for n in densities}
+    return {n: run_highway(policy, episodes, seed + n, n, progress=progress, runner=runner)[0] for n in densities}
 
 
 def density_table(record, results: dict[int, list[Episode]], first: int = 20) -> str:
@@ -62,13 +60,14 @@ def density_table(record, results: dict[int, list[Episode]], first: int = 20) ->
 
 
 def avoidance_rows(record, policy: Policy, episodes: int, seed: int, avoidance: AvoidanceConfig | None = None,
-                   vehicles: int | None = None, progress: bool = True) -> list[tuple[str, object]]:
+                   vehicles: int | None = None, progress: bool = True,
+                   runner: EpisodeRunner | None = None) -> list[tuple[str, object]]:
     """Seed 004's comparison: ``policy`` without and with the collision-avoidance layer on the same
     episodes (``vehicles`` fixes the highway's traffic count); interventions per episode counted."""
     rows = []
     layer = avoidance or AvoidanceConfig(enabled=True)
     for label, config in (("without the layer", None), ("with the layer", layer)):
-        done, interventions = run_highway(policy, episodes, seed, vehicles, config, progress)
+        done, interventions = run_highway(policy, episodes, seed, vehicles, config, progress, runner)
         rows.append((f"{policy.label}, {label}", summarise(done, record.success, interventions)))
     return rows
 

@@ -1,8 +1,9 @@
 """Seed 000's Table 3: the driving policy or the supervisor over the town's routes.
 
 Each of the first ``routes`` town routes is driven ``runs`` times from its
-start among traffic and pedestrians, four worlds at a time; route ``r``'s
-episodes are drawn from seed ``seed + 1000 r``. The table gives success,
+start among traffic and pedestrians (four worlds at a time in one process, or
+in workers: :mod:`agents.evaluation.workers`); route ``r``'s episodes are drawn
+from seed ``seed + 1000 r``. The table gives success,
 collisions, mean |d| and |phi| per route and over all of them (and, for the
 supervisor, its braking metrics); the PNG plots are seed 000's Figs. 7-14
 (trajectories, d and phi against time) and the speed and gap of a few runs.
@@ -14,14 +15,13 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from agents.evaluation.braking import plot_braking
-from agents.evaluation.episodes import BRAKING_INPUT, Episode, braking_trace, episode_braking, run_episodes, summarise
+from agents.evaluation.episodes import BRAKING_INPUT, Episode, braking_trace, episode_braking, episode_seeds, summarise
 from agents.evaluation.report import plot_d_phi, plot_trajectory, table
+from agents.evaluation.workers import EpisodeJob, EpisodeRunner
 from agents.learner.policies import Policy
 from agents.rules.supervisor import DRIVING, TTC_BRAKE
-from mjdrive.envs import make_env
 from mjdrive.perception import PerceptionConfig
 from mjdrive.roads import make_network
 from mjdrive.tasks import DrivingConfig
@@ -37,40 +37,24 @@ def town_config(policy: Policy, traffic: int, pedestrians: int) -> DrivingConfig
 
 
 def drive_routes(policy: Policy, routes: int, runs: int, seed: int, traffic: int = 20, pedestrians: int = 30,
-                 progress: bool = True, guide: bool = False) -> list[tuple[str, list[Episode]]]:
+                 progress: bool = True, guide: bool = False,
+                 runner: EpisodeRunner | None = None) -> list[tuple[str, list[Episode]]]:
     """[(route label, its episodes)] of ``policy`` on each of the first ``routes`` town routes; with
     ``guide``, the driving task's pure-pursuit guide drives instead (in ``policy.config``)."""
     if not (1 <= routes <= 3):
         raise ValueError(f"--routes must be in [1, 3] (the town has three), got {routes}")
     if runs < 1:
         raise ValueError(f"--runs must be at least 1, got {runs}")
-    config = town_config(policy, traffic, pedestrians)
+    town = replace(policy, config=town_config(policy, traffic, pedestrians))
     keys = ("acting", BRAKING_INPUT) if policy.task == "supervisor" else ()
     network = make_network("town")
-    worlds = max(1, min(NUM_WORLDS, runs))
+    runner = runner or EpisodeRunner()
     results = []
     for route in range(routes):
-        env = make_env(policy.task, config, worlds, seed + 1000 * route)
-        try:
-            env.use_routes([route] * worlds)
-            actor = GuidePolicy(env) if guide else policy.actor_for(env)
-            label = f"{route}: {network.route(route).name}"
-            results.append((label, run_episodes(env, actor, runs, keys=keys, progress=progress,
-                                                desc=f"{policy.task} route {route}")))
-        finally:
-            env.close()
+        job = EpisodeJob(town, keys, route=route, guide=guide, num_worlds=NUM_WORLDS)
+        episodes = runner.run(job, episode_seeds(seed + 1000 * route, runs), progress, f"{policy.task} route {route}")
+        results.append((f"{route}: {network.route(route).name}", episodes))
     return results
-
-
-class GuidePolicy:
-    """pi_sub itself, the discretised pure-pursuit guide of the driving task, as a policy (a baseline)."""
-
-    def __init__(self, env):
-        self.env = env
-
-    def __call__(self, td):
-        td.set("action", torch.tensor(self.env.call("guide_action")))
-        return td
 
 
 def braking_for_obstacles(trace: dict[str, np.ndarray], max_range: float = PerceptionConfig().max_range):

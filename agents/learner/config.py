@@ -13,6 +13,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+import torch
+
 from agents.learner.networks import NETWORKS
 from agents.rules.avoidance import AvoidanceConfig
 from mjdrive.checks import check_range
@@ -80,13 +82,28 @@ class DQNConfig:
             raise ValueError(f"dqn.hidden must be widths in [1, 4096], got {self.hidden!r}")
 
 
+def check_device(name: str, device: str) -> None:
+    """``device`` names a torch device the learner can use here: cpu, or cuda[:i] with CUDA present."""
+    try:
+        parsed = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise ValueError(f"{name} must be a torch device, cpu or cuda[:index], got {device!r}") from None
+    if parsed.type not in ("cpu", "cuda"):
+        raise ValueError(f"{name} must be cpu or cuda[:index], got {device!r}")
+    if parsed.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"{name} is {device!r}, but this torch ({torch.__version__}) sees no CUDA device; "
+                         "use cpu, or install a CUDA build of torch on a machine with a GPU")
+    if parsed.type == "cuda" and parsed.index is not None and parsed.index >= torch.cuda.device_count():
+        raise ValueError(f"{name} is {device!r}, but only {torch.cuda.device_count()} CUDA device(s) are visible")
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """How long to train, how the data is collected, how often to evaluate and save."""
 
     episodes: int = 100                    # Table II: training stops after this many episodes ...
     frames: int = 0                        # ... or this many frames, if > 0 (--frames)
-    num_worlds: int = 4                    # worlds stepped together in one process
+    num_worlds: int = 4                    # worlds collecting together, split evenly across the workers
     frames_per_batch: int = 16             # collected between bursts of updates
     updates_per_batch: int = 4             # gradient steps per batch (one per 4 frames)
     init_random_frames: int = 1024         # uniform-random actions before learning starts
@@ -94,6 +111,9 @@ class RunConfig:
     eval_episodes: int = 8
     checkpoint_interval: int = 10000       # frames between checkpoints
     threads: int = 1                       # torch threads: 2 were measured ~12x slower on 2 cores
+    workers: int = 1                       # collector processes (torchrl's MultiSyncCollector); 1: this process
+    ray: bool = False                      # collect on Ray (torchrl's RayCollector), run.workers collectors
+    device: str = "cpu"                    # the learner's: networks, loss, replay storage ("cuda", "cuda:1")
 
     def validate(self) -> None:
         check_range("run.episodes", self.episodes, 1, 10**7, integer=True)
@@ -109,6 +129,11 @@ class RunConfig:
         check_range("run.eval_episodes", self.eval_episodes, 1, 10**5, integer=True)
         check_range("run.checkpoint_interval", self.checkpoint_interval, 1, 10**9, integer=True)
         check_range("run.threads", self.threads, 1, 256, integer=True)
+        check_range("run.workers", self.workers, 1, 1024, integer=True)
+        if self.num_worlds % self.workers:
+            raise ValueError(f"run.num_worlds ({self.num_worlds}) must be a multiple of run.workers "
+                             f"({self.workers}): the workers share the worlds evenly")
+        check_device("run.device", self.device)
 
 
 @dataclass(frozen=True)

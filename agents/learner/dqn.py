@@ -103,9 +103,11 @@ def make_target_updater(loss: DQNLoss, config: DQNConfig) -> HardUpdate:
     return HardUpdate(loss, value_network_update_interval=config.target_update_interval)
 
 
-def make_buffer(config: DQNConfig) -> TensorDictReplayBuffer:
-    """Uniform replay (torchrl's compiled prioritised sampler does not load against torch 2.13)."""
-    return TensorDictReplayBuffer(storage=LazyTensorStorage(config.buffer_size), batch_size=config.batch_size)
+def make_buffer(config: DQNConfig, device: torch.device | str = "cpu") -> TensorDictReplayBuffer:
+    """Uniform replay with its storage on ``device`` (torchrl's compiled prioritised sampler does
+    not load against torch 2.13)."""
+    return TensorDictReplayBuffer(storage=LazyTensorStorage(config.buffer_size, device=device),
+                                  batch_size=config.batch_size)
 
 
 def make_optimizer(loss: DQNLoss, config: DQNConfig) -> torch.optim.Optimizer:

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
-from torchrl.envs.utils import RandomPolicy
 from torchrl.modules import QValueActor
 
 from agents.learner.checkpoints import CheckpointError, PolicyFile, load_policy_file
@@ -89,9 +88,40 @@ class Policy:
         return cls(task, None, config if config is not None else task_config(task), "uniform random")
 
     def actor_for(self, env):
-        """The actor to run in ``env``: the trained one, or uniform-random actions with torch's
-        generator seeded for repeatable baselines."""
+        """The actor to run in ``env``: the trained one, or uniform-random actions drawn per
+        episode from its seed (:class:`EpisodeRandomPolicy`)."""
         if self.actor is not None:
             return self.actor
-        torch.manual_seed(0)
-        return RandomPolicy(env.action_spec)
+        return EpisodeRandomPolicy(int(env.action_spec.n), env.batch_size[0])
+
+
+class EpisodeRandomPolicy(torch.nn.Module):
+    """Uniform-random actions in ``[0, num_actions)`` for ``num_worlds`` worlds, each world's
+    drawn from a generator seeded with its episode's seed (``begin_episode``, which
+    :func:`~agents.evaluation.episodes.run_episodes` calls), so that an episode gets the same
+    actions whichever world or worker process runs it."""
+
+    def __init__(self, num_actions: int, num_worlds: int):
+        super().__init__()
+        self.num_actions = num_actions
+        self.generators = [torch.Generator().manual_seed(world) for world in range(num_worlds)]
+
+    def begin_episode(self, world: int, seed: int) -> None:
+        self.generators[world].manual_seed(seed % 2**63)
+
+    def forward(self, tensordict):
+        actions = [torch.randint(self.num_actions, (), generator=g) for g in self.generators]
+        tensordict.set("action", torch.stack(actions).reshape(tensordict.batch_size))
+        return tensordict
+
+
+class GuidePolicy:
+    """pi_sub itself, the discretised pure-pursuit guide of the driving task, as a policy (a
+    baseline): it acts on each world's task state through ``env.call("guide_action")``."""
+
+    def __init__(self, env):
+        self.env = env
+
+    def __call__(self, td):
+        td.set("action", torch.tensor(self.env.call("guide_action")))
+        return td

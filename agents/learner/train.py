@@ -7,7 +7,9 @@ log, evaluate, save. The parts:
 
 * :func:`start_or_resume`: the run's config, new or read back from its training state;
 * :class:`Learner`: torchrl's actor, exploration, loss, target updater, optimiser and
-  replay buffer (built in :mod:`agents.learner.dqn`), and their state;
+  replay buffer (built in :mod:`agents.learner.dqn`), and their state, on ``run.device``;
+* :func:`make_collector`: torchrl's collector: in this process, in ``run.workers``
+  processes (``MultiSyncCollector``) or on Ray (``RayCollector``); the worlds stay on the CPU;
 * :class:`Evaluator`: greedy evaluations on fixed episodes, keeping the best policy;
 * :class:`RunFiles`: the run directory's files.
 
@@ -22,16 +24,18 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
-from torchrl.collectors import Collector
+from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.data import Categorical
 from torchrl.envs import Compose, RewardScaling, RewardSum, TransformedEnv
 
-from agents.evaluation.episodes import run_episodes, summarise
+from agents.evaluation.episodes import episode_seeds, run_episodes, summarise
 from agents.learner.checkpoints import PolicyFile, load_state, save_state
 from agents.learner.config import ALGORITHMS
 from agents.learner.dqn import (
@@ -102,25 +106,27 @@ def start_or_resume(task: str, algo: str, seed: int, out: Path, overrides: dict[
 class Learner:
     """DQN's parts for one run, from torchrl: the greedy actor over the task's policy inputs, the
     exploring policy (with seed 004's layer when the config enables it), the loss (Double DQN for
-    ``ddqn``), the target updater, the optimiser and the replay buffer."""
+    ``ddqn``), the target updater, the optimiser and the replay buffer, all on ``run.device``."""
 
     def __init__(self, run: Run, action_spec):
         dqn = run.config.dqn
+        self.device = torch.device(run.config.run.device)
         task_class = TASKS[run.task][0]
         self.keys = task_class.policy_keys
         self.specs = [task_class.policy_specs(run.config.task)[k] for k in self.keys]
-        self.actor = make_actor(self.specs, self.keys, action_spec, dqn)
+        action_spec = action_spec.to(self.device)
+        self.actor = make_actor(self.specs, self.keys, action_spec, dqn).to(self.device)
         self.actor.eval()  # acting uses batch normalisation's running statistics; only updates train
-        self.exploration = make_exploration(action_spec, dqn)
+        self.exploration = make_exploration(action_spec, dqn).to(self.device)
         self.policy = make_policy(self.actor, self.exploration)
         self.greedy = self.actor
         avoidance = getattr(run.config, "avoidance", None)
         if avoidance is not None and avoidance.enabled:  # seed 004: the rule acts in training and evaluation alike
             self.policy, self.greedy = AvoidanceLayer(self.policy, avoidance), AvoidanceLayer(self.actor, avoidance)
-        self.loss = make_loss(self.actor, action_spec, dqn, run.algo)
+        self.loss = make_loss(self.actor, action_spec, dqn, run.algo).to(self.device)
         self.target = make_target_updater(self.loss, dqn)
         self.optimizer = make_optimizer(self.loss, dqn)
-        self.buffer = make_buffer(dqn)
+        self.buffer = make_buffer(dqn, self.device)
         self.num_actions = int(action_spec.n)
         self.dqn = dqn
 
@@ -146,7 +152,7 @@ class Learner:
         return PolicyFile(task=run.task, algo=run.algo, observation_key=self.keys[0],
                           observation_names=list(vector.names), low=list(vector.low), high=list(vector.high),
                           num_actions=self.num_actions, hidden=list(self.dqn.hidden),
-                          state_dict={k: v.clone() for k, v in weights.items()},
+                          state_dict={k: v.detach().cpu().clone() for k, v in weights.items()},
                           config=flatten(run.config), command=run.command, seed=run.seed,
                           frames=counters["frames"], episodes=counters["episodes"], network=self.dqn.network,
                           input_keys=list(self.keys),
@@ -167,21 +173,22 @@ class Evaluator:
     """Greedy evaluations on the same episodes each time (so that they compare), in the task config
     the task's evaluations run in; the best one (success, then return) is kept as ``best.pt``."""
 
-    def __init__(self, run: Run, actor, files: RunFiles):
+    def __init__(self, run: Run, actor, files: RunFiles, device: torch.device):
         self.record = record(run.task)
         episodes = run.config.run.eval_episodes
         self.seed = run.seed + EVAL_SEED_OFFSET
         self.env = make_env(run.task, self.record.evaluation_task(run.config.task),
                             min(episodes, run.config.run.num_worlds), self.seed)
-        self.actor, self.episodes, self.files = actor, episodes, files
+        self.actor = actor if device.type == "cpu" else _OnDevice(actor, device)
+        self.episodes, self.files = episodes, files
         self.columns = [c for c in self.record.columns if c in _LOGGED]  # only the measures that apply to the task
         rows = files.eval_log.rows
         self.best = max(((r["success"], r["mean_return"]) for r in rows), default=(-1.0, -np.inf))
 
     def __call__(self, counters: dict, policy_file) -> dict:
         """Evaluate now; returns the logged row. ``policy_file()`` gives the policy to keep if best."""
-        self.env.set_seed(self.seed)
-        summary = summarise(run_episodes(self.env, self.actor, self.episodes), self.record.success)
+        episodes = run_episodes(self.env, self.actor, episode_seeds(self.seed, self.episodes))
+        summary = summarise(episodes, self.record.success)
         row = {"frames": counters["frames"], "episodes": counters["episodes"], "success": summary.success,
                "mean_return": summary.mean_return, **{c: getattr(summary, c) for c in self.columns}}
         self.files.eval_log.add(row)
@@ -192,6 +199,72 @@ class Evaluator:
 
     def close(self) -> None:
         self.env.close()
+
+
+class _OnDevice:
+    """``module`` on ``device`` acting on the CPU worlds' tensordicts: moved there and back."""
+
+    def __init__(self, module, device: torch.device):
+        self.module, self.device = module, device
+
+    def __call__(self, tensordict):
+        return self.module(tensordict.to(self.device)).to("cpu")
+
+
+@dataclass(frozen=True)
+class TrainingEnv:
+    """Builds the environment one collector steps: ``num_worlds`` worlds of the task, the episode
+    return summed before the reward is scaled (so the logged return is in the task's units).
+    Picklable, so collector processes and Ray actors build their own."""
+
+    task: str
+    config: object
+    num_worlds: int
+    seed: int
+    reward_scale: float
+
+    def __call__(self) -> TransformedEnv:
+        return TransformedEnv(make_env(self.task, self.config, self.num_worlds, self.seed),
+                              Compose(RewardSum(), RewardScaling(loc=0.0, scale=self.reward_scale)))
+
+
+def collector_action_spec(run: Run) -> Categorical:
+    """The action spec of one collector's environment: the task's action count, batched over the
+    worlds each collector steps (what the exploration draws random actions for)."""
+    settings = run.config.run
+    count = TASKS[run.task][0].action_count(run.config.task)
+    return Categorical(count, shape=(settings.num_worlds // settings.workers,), dtype=torch.int64)
+
+
+def make_collector(run: Run, policy, frames: int):
+    """torchrl's collector for ``run`` resuming at ``frames``: one ``Collector`` in this process, a
+    ``MultiSyncCollector`` of ``run.workers`` processes, or with ``run.ray`` a ``RayCollector`` of
+    ``run.workers`` collectors. The workers share ``run.num_worlds`` worlds and each batch's
+    ``run.frames_per_batch`` frames evenly; worker w's worlds draw from seed ``seed + frames + w``
+    (+ 7919 w: apart from the others'). The policy runs on ``run.device``, the worlds on the CPU."""
+    settings = run.config.run
+    workers = settings.workers
+    envs = [TrainingEnv(run.task, run.config.task, settings.num_worlds // workers, run.seed + frames + 7919 * w,
+                        run.config.dqn.reward_scale) for w in range(workers)]
+    common = dict(frames_per_batch=settings.frames_per_batch, total_frames=-1,
+                  init_random_frames=max(0, settings.init_random_frames - frames),
+                  policy_device=settings.device, env_device="cpu", storing_device="cpu")
+    if settings.ray or os.environ.get("RAY_ADDRESS"):
+        from torchrl.collectors.distributed import RayCollector
+
+        # total_frames: torchrl 0.15's RayCollector takes -1 ("no end") as a goal already reached.
+        collector = RayCollector(envs, policy, collector_class=Collector, num_collectors=workers, sync=True,
+                                 remote_configs={"num_cpus": 1, "num_gpus": 0},
+                                 ray_init_config=None if os.environ.get("RAY_ADDRESS") else
+                                 {"num_cpus": workers, "log_to_driver": False,
+                                  "runtime_env": {"env_vars": {"OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}}},
+                                 **{**common, "total_frames": 2**62})
+        collector.update_policy_weights_(policy)  # the first sync names the policy later ones copy from
+        return collector
+    if workers == 1:
+        return Collector(envs[0](), policy, **common)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")  # the worker processes inherit it
+    return MultiSyncCollector(envs, policy, num_threads=settings.threads, **common)
 
 
 class _Log:
@@ -268,11 +341,8 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
     counters = {"frames": 0, "episodes": 0, "updates": 0, "seconds": 0.0}
     if state is not None:
         counters = state["counters"]
-    # RewardSum before the scaling: the logged episode return is in the task's own units.
-    env = TransformedEnv(make_env(task, run.config.task, settings.num_worlds, seed + counters["frames"]),
-                         Compose(RewardSum(), RewardScaling(loc=0.0, scale=run.config.dqn.reward_scale)))
-    learner = Learner(run, env.action_spec)
-    evaluator = Evaluator(run, learner.greedy, files)
+    learner = Learner(run, collector_action_spec(run))
+    evaluator = Evaluator(run, learner.greedy, files, learner.device)
     if state is not None:
         learner.load_state_dict(state)
         torch.set_rng_state(state["torch_rng"])
@@ -280,8 +350,7 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
     def policy_file() -> PolicyFile:
         return learner.policy_file(run, counters)
 
-    collector = Collector(env, learner.policy, frames_per_batch=settings.frames_per_batch, total_frames=-1,
-                          init_random_frames=max(0, settings.init_random_frames - counters["frames"]))
+    collector = make_collector(run, learner.policy, counters["frames"])
     recent: list[float] = []
     recent_collisions: list[float] = []
     last_eval = {}
@@ -309,6 +378,7 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
         if counters["frames"] >= settings.init_random_frames and len(learner.buffer) >= run.config.dqn.batch_size:
             losses = learner.update(settings.updates_per_batch)
             counters["updates"] += len(losses)
+            collector.update_policy_weights_()  # the collector's copies act with the new weights
         # log, evaluate, save
         counters["seconds"] = time.perf_counter() - started
         if finished:
@@ -333,6 +403,5 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
     if not last_eval or last_eval["frames"] != counters["frames"]:
         last_eval = evaluator(counters, policy_file)
     files.checkpoint(run, learner, counters)
-    env.close()
     evaluator.close()
     return TrainResult(out, counters["frames"], counters["episodes"], counters["seconds"], last_eval)
