@@ -5,7 +5,9 @@ every geom in a colour that encodes its index in the visual scene; the depth
 buffer of that same pass gives the depth, so one render yields both images
 (``mjr_readPixels`` returns colour and depth together). Shadows, reflections
 and multisampling are off: they would cost time and, for multisampling, blend
-the id colours at edges.
+the id colours at edges. Without shadows nothing out of view shows, so geoms
+wholly outside the view are not drawn at all
+(:meth:`~mjdrive.render.OffscreenCamera.cull_unseen`).
 """
 
 from __future__ import annotations
@@ -90,7 +92,7 @@ class DepthSegmentationCamera(OffscreenCamera):
 
     def __init__(self, model: mujoco.MjModel, camera: str, width: int = 128, height: int = 128):
         super().__init__(model, camera, width, height, samples=0,
-                         tessellation=(SLICES, STACKS), groups=SENSOR_GROUPS)
+                         tessellation=(SLICES, STACKS), groups=SENSOR_GROUPS, cull=True)
         self.set_flags(SEGMENT=True, IDCOLOR=True, SHADOW=False, REFLECTION=False, SKYBOX=False)
         self._classes_of_geom = geom_classes(model).astype(np.uint8)
         self._lookup: tuple[np.ndarray, np.ndarray] | None = None
@@ -153,7 +155,7 @@ class GrayscaleCamera(OffscreenCamera):
 
     def __init__(self, model: mujoco.MjModel, camera: str, width: int = 128, height: int = 128):
         super().__init__(model, camera, width, height, samples=0,
-                         tessellation=(SLICES, STACKS), groups=SENSOR_GROUPS)
+                         tessellation=(SLICES, STACKS), groups=SENSOR_GROUPS, cull=True)
         self.set_flags(SHADOW=False, REFLECTION=False)
 
     def render(self, data: mujoco.MjData) -> np.ndarray:

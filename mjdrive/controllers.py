@@ -7,13 +7,14 @@ route geometry and the car's pose and speed.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from mjdrive.roads import Route, wrap_angle
-from mjdrive.traffic.idm import IDMConfig, idm_acceleration
+from mjdrive.traffic.idm import IDMConfig, idm_acceleration_one
 from mjdrive.vehicle import CarParams, Controls
 
 
@@ -67,9 +68,9 @@ class PurePursuit:
         rear_x = x - 0.5 * wheelbase * math.cos(yaw)
         rear_y = y - 0.5 * wheelbase * math.sin(yaw)
         lookahead = max(self.config.lookahead_min, self.config.lookahead_time * abs(speed))
-        goal_x, goal_y = self.route.path.position(np.array([s - 0.5 * wheelbase + lookahead]))[0]
+        goal_x, goal_y = self.route.path.point_at(float(s - 0.5 * wheelbase + lookahead))
         dx, dy = goal_x - rear_x, goal_y - rear_y
-        alpha = float(wrap_angle(math.atan2(dy, dx) - yaw))
+        alpha = wrap_angle(math.atan2(dy, dx) - yaw)
         delta = math.atan2(2.0 * wheelbase * math.sin(alpha), max(math.hypot(dx, dy), 1e-6))
         return min(max(-delta / self.car.max_steer, -1.0), 1.0)
 
@@ -108,12 +109,23 @@ class RouteFollower:
         self._s, self._v = speed_profile(route, self.config)
         stop = np.sqrt(2.0 * self.config.max_decel * np.maximum(route.length - self._s, 0.0))
         self._v = np.minimum(self._v, stop)
+        self._s_list, self._v_list = self._s.tolist(), self._v.tolist()  # for target_speed
         self.steering = PurePursuit(route, car, self.config)
         self.speed = SpeedPID(self.config)
 
     def target_speed(self, s: float) -> float:
-        """Planned speed (m/s) at progress ``s`` (m)."""
-        return float(np.interp(s, self._s, self._v))
+        """Planned speed (m/s) at progress ``s`` (m): ``np.interp`` of the profile, in Python
+        floats (the same number, with numpy's own arithmetic and end cases)."""
+        xs, vs, s = self._s_list, self._v_list, float(s)
+        j = bisect.bisect_right(xs, s) - 1  # xs[j] <= s < xs[j + 1]
+        if j < 0:
+            return vs[0]
+        if j >= len(xs) - 1:
+            return vs[-1]
+        if xs[j] == s:
+            return vs[j]
+        slope = (vs[j + 1] - vs[j]) / (xs[j + 1] - xs[j])
+        return slope * (s - xs[j]) + vs[j]
 
     def __call__(self, pose: np.ndarray, speed: float, s: float, dt: float,
                  leader: tuple[float, float] | None = None) -> Controls:
@@ -126,8 +138,8 @@ class RouteFollower:
         target = self.target_speed(s)
         if leader is not None:
             gap, leader_speed = leader
-            accel = idm_acceleration(speed, max(target, 0.1), gap, leader_speed, self.config.idm)
-            target = min(target, max(0.0, speed + float(accel) * self.config.follow_horizon))
+            accel = idm_acceleration_one(speed, max(target, 0.1), gap, leader_speed, self.config.idm)
+            target = min(target, max(0.0, speed + accel * self.config.follow_horizon))
         throttle, brake = self.speed.pedals(target, speed, dt)
         return Controls(throttle=throttle, steer=self.steering.steer(pose, speed, s), brake=brake)
 

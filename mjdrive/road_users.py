@@ -43,6 +43,7 @@ class RoadUsers:
         # A slice writes MjData's arrays in place faster than fancy indexing.
         contiguous = cars and np.all(np.diff(self.car_rows) == 1)
         self._car_slice = slice(self.car_rows[0], self.car_rows[-1] + 1) if contiguous else self.car_rows
+        self._near = None  # the cars limit_contacts last handed to collision detection, (cars,) bool
         bodies = np.array([model.body(f"traffic/{i}/chassis").id for i in range(cars)], dtype=int)
         self._car_bodies = bodies
         self._contype = model.body_contype[bodies].copy()
@@ -69,11 +70,17 @@ class RoadUsers:
         if len(poses) != self.cars:
             raise ValueError(f"poses must have shape ({self.cars}, 3), got {poses.shape}")
         active = np.ones(self.cars, dtype=bool) if active is None else active
-        position = np.zeros((self.cars, 3))
+        if isinstance(self._car_slice, slice):  # write MjData's arrays through views
+            position, quat = self.data.mocap_pos[self._car_slice], self.data.mocap_quat[self._car_slice]
+        else:
+            position, quat = np.empty((self.cars, 3)), np.empty((self.cars, 4))
         position[:, :2] = poses[:, :2]
+        position[:, 2] = 0.0
         position[~active] = PARKED
-        self.data.mocap_pos[self._car_slice] = position
-        self.data.mocap_quat[self._car_slice] = _yaw_quats(poses[:, 2])
+        half = 0.5 * poses[:, 2]
+        quat[:, 0], quat[:, 1:3], quat[:, 3] = np.cos(half), 0.0, np.sin(half)  # _yaw_quats in place
+        if not isinstance(self._car_slice, slice):
+            self.data.mocap_pos[self._car_slice], self.data.mocap_quat[self._car_slice] = position, quat
 
     def car_poses(self) -> np.ndarray:
         """Poses [x, y, yaw] of the cars as the model has them, (cars, 3)."""
@@ -92,7 +99,10 @@ class RoadUsers:
         The cars' bodies and geoms get zero ``contype`` and ``conaffinity``, which
         MuJoCo's broad phase skips; the per-world model makes that safe to write.
         """
-        near = np.hypot(*(poses[:, :2] - ego_xy).T) < self.reach(period)
+        near = np.hypot(poses[:, 0] - ego_xy[0], poses[:, 1] - ego_xy[1]) < self.reach(period)
+        if self._near is not None and np.array_equal(near, self._near):
+            return  # the model already has these flags
+        self._near = near
         self.model.body_contype[self._car_bodies] = np.where(near, self._contype, 0)
         self.model.body_conaffinity[self._car_bodies] = np.where(near, self._conaffinity, 0)
         geom_near = near[self._geom_owner]
@@ -100,23 +110,29 @@ class RoadUsers:
         self.model.geom_conaffinity[self._car_geoms] = np.where(geom_near, self._geom_conaffinity, 0)
 
     def glide_plan(self, start: np.ndarray, end: np.ndarray, moving: np.ndarray, ego_xy: np.ndarray,
-                   period: float):
-        """The cars to glide from ``start`` to ``end`` poses (cars, 3) this period: those
-        ``moving`` ((cars,) bool) within :meth:`reach` of the ego. None if nobody."""
-        near = np.flatnonzero(moving & (np.hypot(*(start[:, :2] - ego_xy).T) < self.reach(period)))
+                   period: float, fractions: np.ndarray):
+        """The glide of the cars from ``start`` to ``end`` poses (cars, 3) this period: of
+        those ``moving`` ((cars,) bool) within :meth:`reach` of the ego, in steps to the
+        ``fractions`` (0..1, (F,)) of the way. None if nobody; else :meth:`glide` takes
+        it with a step's index."""
+        near = np.flatnonzero(moving & (np.hypot(start[:, 0] - ego_xy[0], start[:, 1] - ego_xy[1])
+                                        < self.reach(period)))
         if len(near) == 0:
             return None
-        delta = end[near] - start[near]
+        start = start[near]
+        delta = end[near] - start
         delta[:, 2] = wrap_angle(delta[:, 2])
-        turning = bool(np.any(np.abs(delta[:, 2]) > 1e-6))
-        return self.car_rows[near], start[near], delta, turning
+        poses = start + fractions[:, None, None] * delta  # (F, K, 3)
+        # On straight road the end pose's heading is already written.
+        quats = _yaw_quats(poses[:, :, 2]) if np.any(np.abs(delta[:, 2]) > 1e-6) else None
+        return self.car_rows[near], poses[:, :, :2], quats
 
-    def glide(self, plan, fraction: float) -> None:
-        """Put the planned cars ``fraction`` (0..1) of the way along their pose change."""
-        rows, start, delta, turning = plan
-        self.data.mocap_pos[rows, :2] = start[:, :2] + fraction * delta[:, :2]
-        if turning:  # on straight road the end pose's heading is already written
-            self.data.mocap_quat[rows] = _yaw_quats(start[:, 2] + fraction * delta[:, 2])
+    def glide(self, plan, step: int) -> None:
+        """Put the planned cars at step ``step`` of their glide (see :meth:`glide_plan`)."""
+        rows, xy, quats = plan
+        self.data.mocap_pos[rows, :2] = xy[step]
+        if quats is not None:
+            self.data.mocap_quat[rows] = quats[step]
 
     def place_walkers(self, poses: np.ndarray, heights: np.ndarray) -> None:
         """Walkers to poses [x, y, yaw] ((walkers, 3)) standing at ``heights`` (m)."""

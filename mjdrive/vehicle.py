@@ -302,6 +302,10 @@ class Car:
         self._dof = int(model.jnt_dofadr[free_joint])
         self._offset_pos, self._offset_quat = _chain_offset(model, self.chassis_id, self.free_body_id)
         self._offset_forward = _quat_mat(self._offset_quat)[:, 0]
+        # The usual case, the free joint on the chassis itself: pose() and speed() then read
+        # the free body's state directly (the same numbers, without the offset's matrix products).
+        self._on_free_joint = not self._offset_pos.any() and self._offset_forward.tolist() == [1.0, 0.0, 0.0]
+        self._rot = np.empty(9)  # the free body's rotation matrix, row-major, for pose() and speed()
         # Every joint below the chassis (suspension, steering, wheels), for place().
         joints = _subtree_joints(model, self.chassis_id)
         self._joint_qpos = model.jnt_qposadr[joints]
@@ -403,6 +407,10 @@ class Car:
 
     def pose(self, data: mujoco.MjData) -> np.ndarray:
         """Planar pose [x (m), y (m), yaw (rad, + = left, in [-pi, pi])], shape (3,)."""
+        if self._on_free_joint:
+            q = self._qpos
+            mujoco.mju_quat2Mat(self._rot, data.qpos[q + 3:q + 7])
+            return np.array([data.qpos[q], data.qpos[q + 1], math.atan2(self._rot[3], self._rot[0])])
         pos, forward = self.position(data), self.heading(data)
         return np.array([pos[0], pos[1], math.atan2(forward[1], forward[0])])
 
@@ -420,6 +428,9 @@ class Car:
 
     def speed(self, data: mujoco.MjData) -> float:
         """Signed forward speed (m/s): velocity along the heading, negative when reversing."""
+        if self._on_free_joint:  # the chassis' forward axis is the rotation's first column
+            mujoco.mju_quat2Mat(self._rot, data.qpos[self._qpos + 3:self._qpos + 7])
+            return float(data.qvel[self._dof:self._dof + 3] @ self._rot[0::3])
         return float(self.velocity3(data) @ self.heading(data))
 
     def yaw_rate(self, data: mujoco.MjData) -> float:

@@ -66,6 +66,8 @@ class World:
         self.control_period = self.n_substeps * self.model.opt.timestep
         self._chunks = [min(CONTACT_CHECK_STEPS, self.n_substeps - k)
                         for k in range(0, self.n_substeps, CONTACT_CHECK_STEPS)]
+        # How far through the period each chunk ends: where the gliding cars stand then.
+        self._chunk_ends = np.cumsum(self._chunks) / self.n_substeps
         self.geom_class = geom_classes(self.model)
         self._ego_solid = np.zeros(self.model.ngeom, dtype=bool)
         self._ego_solid[self._solid_geoms_of(self.car.chassis_id)] = True
@@ -136,11 +138,9 @@ class World:
         self.car.apply(self.data, controls)
         self.contacts = ContactRecord()
         glide = self._move_traffic() if self.traffic is not None else None
-        done = 0
-        for steps in self._chunks:
-            done += steps
+        for chunk, steps in enumerate(self._chunks):
             if glide is not None:
-                self.road_users.glide(glide, done / self.n_substeps)
+                self.road_users.glide(glide, chunk)
             mujoco.mj_step(self.model, self.data, nstep=steps)
             self._record_contacts(steps * self.model.opt.timestep)
 
@@ -154,7 +154,7 @@ class World:
         self._show_traffic()
         self.road_users.limit_contacts(self._traffic_poses, ego[:2], self.control_period)
         return self.road_users.glide_plan(start, self._traffic_poses, was_active & self.traffic.active,
-                                          ego[:2], self.control_period)
+                                          ego[:2], self.control_period, self._chunk_ends)
 
     def _show_traffic(self) -> None:
         """Write the traffic's cars, walkers and lights into the model."""

@@ -1,10 +1,11 @@
-"""Traffic speed: simulated seconds per CPU second, mjdrive against highway-env.
+"""Traffic speed: simulated seconds per CPU second, mjdrive against highway-env and
+against its own physics-only limit.
 
 The ego plus 20, 40, 60 and 80 vehicles on a straight 3-lane highway, timed
-with ``time.process_time()`` (CPU time of this process), both simulators in
-the same run: within each case the two take turns, one simulated second each
-(who goes first alternates), so that both see the same machine and the ratio
-compares like with like on a noisy one.
+with ``time.process_time()`` (CPU time of this process), everything in the
+same run: within each case the three take turns, one simulated second each
+(who goes first alternates), so that all see the same machine and the ratios
+compare like with like on a noisy one.
 
 - mjdrive: the full loop of :class:`mjdrive.world.World` with highway traffic:
   the rigid-body ego (MuJoCo, 0.005 s physics steps) driven by
@@ -16,6 +17,13 @@ compares like with like on a noisy one.
   with the IDLE action (1 of DiscreteMetaAction), lanes_count 3,
   vehicles_count N, no rendering; reset on crash or termination, the
   simulated seconds keep counting (each step is 1 / policy_frequency s).
+- physics-only: what the mjdrive loop would reach if its Python cost nothing.
+  The same compiled world (ego + the same N kinematic cars, which start where
+  the traffic spawned them, the same collision filter), ``mj_step`` only at
+  the same control period; the ego holds fixed controls, and a stand-in moves
+  the cars each period (straight ahead at their spawn speeds, mocap_pos and
+  mocap_quat written). The mjdrive loop's share of this limit is the
+  percentage in the table.
 
 Two configurations:
 
@@ -48,9 +56,11 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import mjdrive  # noqa: E402,F401  (first: sets MUJOCO_GL)
+import mujoco  # noqa: E402
 from mjdrive.controllers import FollowerConfig, RouteFollower  # noqa: E402
 from mjdrive.roads import HighwayConfig, make_highway  # noqa: E402
 from mjdrive.traffic import HighwayTrafficConfig  # noqa: E402
+from mjdrive.vehicle import Controls  # noqa: E402
 from mjdrive.world import World  # noqa: E402
 
 ROAD_LENGTH = 3000.0   # m, mjdrive's straight highway
@@ -59,7 +69,11 @@ END_MARGIN = 700.0     # m: reset once the ego is this close to the end (traffic
 CRUISE_SPEED = 22.0    # m/s
 IDLE = 1               # DiscreteMetaAction: LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER
 WARMUP = 2.0           # simulated s each side runs, untimed, before each case's timing
-CHUNK = 1.0            # simulated s per turn when the two sides take turns (one highway-env step)
+CHUNK = 1.0            # simulated s per turn when the sides take turns (one highway-env step)
+PHYSICS_ONLY_CONTROLS = Controls(throttle=0.15)  # the physics-only ego's fixed pedal: 20-22 m/s, near cruise
+
+LOOP_TARGET = 150.0     # simulated s per CPU s of the highway-v0 loop at 80 vehicles
+SHARE_TARGET = 75.0     # % of the physics-only limit it must reach there
 
 INSTALL = "pip install -c constraints.txt -e '.[bench]'"
 
@@ -69,12 +83,12 @@ class Case:
     env_id: str
     simulation_frequency: int
     control_period: float  # mjdrive's, s
-    target: float          # required mjdrive / highway-env ratio at the largest count
+    target: float          # required mjdrive / highway-env ratio at 80 vehicles
     reference: dict        # the issue's highway-env 1.12.1 numbers on this machine, CPU to itself
 
 
 CASES = (
-    Case("highway-v0", 15, 0.065, 30.0, {20: 18.8, 40: 7.9, 60: 4.0, 80: 2.4}),
+    Case("highway-v0", 15, 0.065, 60.0, {20: 18.8, 40: 7.9, 60: 4.0, 80: 2.4}),
     Case("highway-fast-v0", 5, 0.2, 10.0, {20: 52.5, 40: 21.1, 60: 10.0, 80: 7.2}),
 )
 
@@ -117,6 +131,49 @@ class MjdriveRun:
             hit = world.contacts.collided
             self.collisions += hit and not self.touching  # impacts, not the periods they last
             self.touching = hit
+
+
+class PhysicsOnlyRun:
+    """The physics-only limit of a :class:`MjdriveRun` with the same ``vehicles`` and
+    ``control_period``: its own world of the same model, ``mj_step`` only."""
+
+    def __init__(self, network, vehicles: int, control_period: float):
+        self.world = World(network, traffic=HighwayTrafficConfig(vehicles=vehicles),
+                           control_period=control_period)
+        self.seed = 0
+
+    def _reset(self) -> None:
+        """The world as :class:`MjdriveRun` resets it; then the traffic model stops."""
+        world = self.world
+        world.reset(route=1, s=START_S, speed=20.0, seed=self.seed)
+        self.seed += 1
+        world.car.apply(world.data, PHYSICS_ONLY_CONTROLS)
+        rows = world.road_users.car_rows
+        self.rows = rows[world.traffic.active]
+        self.x = world.data.mocap_pos[self.rows, 0].copy()  # m, along the straight road
+        self.speed = world.traffic.speed[world.traffic.active].copy()  # m/s, held
+        self.quat = world.data.mocap_quat[self.rows].copy()
+
+    def begin(self, warmup: float) -> None:
+        """Reset and run ``warmup`` simulated seconds (untimed); zero the counters."""
+        self._reset()
+        self.simulated, self.resets = 0.0, 0
+        self.run_until(warmup)
+        self.simulated, self.resets = 0.0, 0
+
+    def run_until(self, until: float) -> None:
+        """Step until ``until`` simulated seconds since :meth:`begin` (the last period may overshoot)."""
+        world, data = self.world, self.world.data
+        period = world.control_period
+        if world.car.position(data)[0] > ROAD_LENGTH - END_MARGIN:  # x is s on the straight road
+            self._reset()  # checked once per call: the ego drives less than 40 m in a second
+            self.resets += 1
+        while self.simulated < until - 1e-9:
+            self.x += self.speed * period  # the stand-in traffic update
+            data.mocap_pos[self.rows, 0] = self.x
+            data.mocap_quat[self.rows] = self.quat
+            mujoco.mj_step(world.model, data, nstep=world.n_substeps)
+            self.simulated += period
 
 
 # --- highway-env -----------------------------------------------------------------------------
@@ -233,18 +290,22 @@ def main() -> None:
 
     network = make_highway(HighwayConfig(length=ROAD_LENGTH, curve_angle=0.0))
     mj_runs = {(c.env_id, n): MjdriveRun(network, n, c.control_period) for c in CASES for n in counts}
+    physics_runs = {(c.env_id, n): PhysicsOnlyRun(network, n, c.control_period) for c in CASES for n in counts}
     hw_runs = ({(c.env_id, n): HighwayEnvRun(gymnasium, c, n, args.seconds, WARMUP)
                 for c in CASES for n in counts} if gymnasium else {})
-    results = {key: {"mj": [], "hw": [], "ratio": [], "collisions": 0, "crashes": 0,
-                     "mj_resets": 0, "hw_resets": 0} for key in mj_runs}
+    results = {key: {"mj": [], "hw": [], "ratio": [], "physics": [], "share": [], "collisions": 0,
+                     "crashes": 0, "mj_resets": 0, "hw_resets": 0} for key in mj_runs}
     wall = time.perf_counter()
     for repeat in range(args.repeats):
         for case in CASES:
             for n in counts:
                 key, out = (case.env_id, n), results[(case.env_id, n)]
-                runs = {"mj": mj_runs[key]} | ({"hw": hw_runs[key]} if key in hw_runs else {})
+                runs = ({"mj": mj_runs[key], "physics": physics_runs[key]}
+                        | ({"hw": hw_runs[key]} if key in hw_runs else {}))
                 rate = measure(runs, args.seconds, WARMUP, CHUNK, flip=bool((repeat + n // 20) % 2))
                 out["mj"].append(rate["mj"])
+                out["physics"].append(rate["physics"])
+                out["share"].append(100.0 * rate["mj"] / rate["physics"])
                 out["collisions"] += mj_runs[key].collisions
                 out["mj_resets"] += mj_runs[key].resets
                 if key in hw_runs:
@@ -263,8 +324,9 @@ def main() -> None:
           f"mjdrive: World + RouteFollower, MuJoCo at 0.005 s")
     print("mjdrive control_period 0.065 s for highway-v0's 15 Hz: 13 physics steps of 0.005 s = 15.4 Hz, "
           "the nearest multiple of the physics step")
-    print(f"{'config':<16} {'Hz':>7} {'N':>3} {'mjdrive sim s/s':>16} {'highway-env sim s/s':>20} "
-          f"{'ratio':>6} {'issue hw ref':>12} {'mj collisions':>13} {'hw crashes':>10}")
+    print(f"{'config':<16} {'Hz':>7} {'N':>3} {'mjdrive sim s/s':>16} {'physics-only':>12} {'%':>4} "
+          f"{'highway-env sim s/s':>20} {'ratio':>6} {'issue hw ref':>12} {'mj collisions':>13} "
+          f"{'hw crashes':>10}")
     for case in CASES:
         hz = f"{1.0 / case.control_period:.1f}/{case.simulation_frequency}"
         for n in counts:
@@ -272,8 +334,11 @@ def main() -> None:
             hw = f"{median(out['hw']):.1f}" if out["hw"] else "-"
             ref = f"{case.reference[n]:.1f}" if n in case.reference else "-"
             crashes = str(out["crashes"]) if out["hw"] else "-"
-            print(f"{case.env_id:<16} {hz:>7} {n:>3} {median(out['mj']):>16.1f} {hw:>20} "
-                  f"{median(out['ratio']):>6.1f} {ref:>12} {out['collisions']:>13} {crashes:>10}")
+            print(f"{case.env_id:<16} {hz:>7} {n:>3} {median(out['mj']):>16.1f} {median(out['physics']):>12.1f} "
+                  f"{median(out['share']):>4.0f} {hw:>20} {median(out['ratio']):>6.1f} {ref:>12} "
+                  f"{out['collisions']:>13} {crashes:>10}")
+    print("physics-only: sim s/s of the same model with mj_step only (fixed ego controls, stand-in traffic "
+          "update); %: mjdrive / physics-only, measured in the same run.")
     print("Hz: mjdrive traffic / highway-env simulation frequency. ratio: mjdrive / highway-env"
           + (" (same run)" if gymnasium else " (issue's reference numbers, NOT the same run)")
           + ". issue hw ref: highway-env 1.12.1 measured on this machine with the CPU to itself.")
@@ -281,10 +346,16 @@ def main() -> None:
           "brake for slower cars), each followed by a timed reset; mj collisions: impacts of mjdrive's ego.")
 
     largest = 80 if 80 in counts else counts[-1]
+    note = "" if largest == 80 else " (the target is stated at 80 vehicles)"
+    loop = results[(CASES[0].env_id, largest)]
+    rate, share = median(loop["mj"]), median(loop["share"])
+    print(f"target: mjdrive >= {LOOP_TARGET:g} simulated s/s ({CASES[0].env_id}) at {largest} vehicles: "
+          f"{rate:.1f} -> {'met' if rate >= LOOP_TARGET else 'NOT met'}{note}")
+    print(f"target: mjdrive >= {SHARE_TARGET:g} % of the physics-only limit ({CASES[0].env_id}) at {largest} "
+          f"vehicles: {share:.0f} % -> {'met' if share >= SHARE_TARGET else 'NOT met'}{note}")
     for case in CASES:
         ratio = median(results[(case.env_id, largest)]["ratio"])
         verdict = "met" if ratio >= case.target else "NOT met"
-        note = "" if largest == 80 else " (the target is stated at 80 vehicles)"
         print(f"target: mjdrive >= {case.target:g}x {case.env_id} at {largest} vehicles: "
               f"{ratio:.1f}x -> {verdict}{note}")
     if len(counts) >= 2:

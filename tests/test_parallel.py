@@ -101,7 +101,7 @@ def test_the_learner_device_is_checked_and_cpu_trains(tmp_path, capsys):
 def local_ray():
     ray = pytest.importorskip("ray", reason="ray is an optional extra: pip install -e '.[ray]'")
     ray.init(num_cpus=2, log_to_driver=False, include_dashboard=False,
-             runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}})
+             runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "LP_NUM_THREADS": "0"}})
     yield ray
     ray.shutdown()
 

@@ -116,7 +116,7 @@ class EpisodeRunner:
             raise RuntimeError(f"--ray needs ray installed: {RAY_INSTALL}") from None
         if not ray.is_initialized():
             local = {} if os.environ.get("RAY_ADDRESS") else {"num_cpus": self.workers}
-            ray.init(**local, runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}},
+            ray.init(**local, runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "LP_NUM_THREADS": "0"}},
                      log_to_driver=False)
         if self._remote is None:
             self._remote = ray.remote(num_cpus=1)(run_one_episode)

@@ -257,7 +257,7 @@ def make_collector(run: Run, policy, frames: int):
                                  remote_configs={"num_cpus": 1, "num_gpus": 0},
                                  ray_init_config=None if os.environ.get("RAY_ADDRESS") else
                                  {"num_cpus": workers, "log_to_driver": False,
-                                  "runtime_env": {"env_vars": {"OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl"}}},
+                                  "runtime_env": {"env_vars": {"OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "LP_NUM_THREADS": "0"}}},
                                  **{**common, "total_frames": 2**62})
         collector.update_policy_weights_(policy)  # the first sync names the policy later ones copy from
         return collector

@@ -8,6 +8,7 @@ nothing of MuJoCo.
 
 from __future__ import annotations
 
+import bisect
 import functools
 from dataclasses import dataclass, field
 
@@ -142,6 +143,7 @@ class Route:
         self.path = Path.concatenate([lane.path for lane in lanes])
         self.lane_start = np.concatenate([[0.0], np.cumsum([l.length for l in lanes])[:-1]])
         self.lane_ids = np.array([lane.id for lane in lanes])
+        self._lane_start_list = self.lane_start.tolist()  # for bisect in lane_index_at
         self.length = self.path.length
 
     def __repr__(self) -> str:
@@ -151,6 +153,11 @@ class Route:
         """Id of the lane containing arc length ``s`` (shape (N,))."""
         index = np.searchsorted(self.lane_start, np.asarray(s, dtype=float), side="right") - 1
         return self.lane_ids[np.clip(index, 0, len(self.lanes) - 1)]
+
+    def lane_index_at(self, s: float) -> int:
+        """Index in :attr:`lanes` of the lane containing one arc length ``s`` (m)."""
+        index = bisect.bisect_right(self._lane_start_list, s) - 1
+        return min(max(index, 0), len(self.lanes) - 1)
 
     def waypoints(self, spacing: float = 2.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Waypoints every ``spacing`` m: s (K,), xy (K, 2), heading (K,)."""
@@ -209,6 +216,16 @@ class RoadNetwork:
         """
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
         xy = poses[:, :2]
+        if len(poses) == 1 and np.ndim(s_hint) == 0:  # one pose, the ego's: scalar code, the same numbers
+            x, y, yaw = poses[0].tolist()
+            if s_hint is None:
+                s, d, _ = route.path.project_point(x, y)
+            else:
+                s, d, _ = route.path.project_point(x, y, float(s_hint) - window, float(s_hint) + window)
+            phi = wrap_angle(yaw - route.path.heading_at(s))
+            lane = route.lane_index_at(s)
+            return Frenet(np.array([s]), np.array([d]), np.array([phi]), route.lane_ids[lane:lane + 1].copy(),
+                          xy, self.layout)
         if s_hint is None:
             s, d, _ = route.path.project(xy)
         else:

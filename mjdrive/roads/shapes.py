@@ -84,12 +84,73 @@ class Strip:
 Shape = Rect | Disc | Strip
 
 
+class ShapeSet:
+    """A fixed collection of shapes, tested against many points in a few numpy operations.
+
+    Rectangles and discs are packed into arrays and tested all at once, with the
+    same arithmetic as their ``contains`` (so the answers are identical); other
+    shapes (strips) are tested one by one. The town's road and raised areas are
+    ~80 rectangles and discs, which one-by-one tests would cost ~80 Python calls
+    per query.
+    """
+
+    def __init__(self, shapes):
+        rects = [shape for shape in shapes if isinstance(shape, Rect)]
+        discs = [shape for shape in shapes if isinstance(shape, Disc)]
+        self.others = [shape for shape in shapes if not isinstance(shape, (Rect, Disc))]
+        # Per rectangle, shape (R,): centre (m), cos and sin of the yaw (as Rect.contains
+        # computes them), half length and half width (m).
+        self.rect_x = np.array([r.x for r in rects], dtype=float)
+        self.rect_y = np.array([r.y for r in rects], dtype=float)
+        self.rect_cos = np.array([np.cos(r.yaw) for r in rects], dtype=float)
+        self.rect_sin = np.array([np.sin(r.yaw) for r in rects], dtype=float)
+        self.rect_half_length = np.array([0.5 * r.length for r in rects], dtype=float)
+        self.rect_half_width = np.array([0.5 * r.width for r in rects], dtype=float)
+        # Per disc, shape (D,): centre and radius (m).
+        self.disc_x = np.array([d.x for d in discs], dtype=float)
+        self.disc_y = np.array([d.y for d in discs], dtype=float)
+        self.disc_radius = np.array([d.radius for d in discs], dtype=float)
+
+    def contains(self, xy: np.ndarray) -> np.ndarray:
+        """Whether each point (shape (N, 2), m) lies inside at least one shape; (N,) bool."""
+        result = np.zeros(len(xy), dtype=bool)
+        if len(xy) == 0:
+            return result
+        x, y = xy[:, 0:1], xy[:, 1:2]  # (N, 1), against (R,) or (D,) shapes
+        if len(self.rect_x):
+            dx, dy = x - self.rect_x, y - self.rect_y
+            along = self.rect_cos * dx + self.rect_sin * dy
+            across = -self.rect_sin * dx + self.rect_cos * dy
+            inside = (np.abs(along) <= self.rect_half_length) & (np.abs(across) <= self.rect_half_width)
+            result |= inside.any(axis=1)
+        if len(self.disc_x):
+            result |= (np.hypot(x - self.disc_x, y - self.disc_y) <= self.disc_radius).any(axis=1)
+        for shape in self.others:
+            result |= shape.contains(xy)
+        return result
+
+
+# Packed sets of the shape tuples queried so far, by the tuple's id. Each entry keeps
+# its tuple alive, so no other tuple can take that id while the entry stands. A layout's
+# tuples are few and live as long as the layout: the bound only stops a stream of
+# throwaway tuples from growing the cache.
+_SETS: dict[int, tuple[tuple, ShapeSet]] = {}
+_MAX_SETS = 64
+
+
+def shape_set(shapes) -> ShapeSet:
+    """The :class:`ShapeSet` of ``shapes``: cached for a tuple (its shapes are frozen), new for a list."""
+    if not isinstance(shapes, tuple):
+        return ShapeSet(shapes)
+    entry = _SETS.get(id(shapes))
+    if entry is None:
+        if len(_SETS) >= _MAX_SETS:
+            del _SETS[next(iter(_SETS))]  # the oldest
+        entry = _SETS[id(shapes)] = (shapes, ShapeSet(shapes))
+    return entry[1]
+
+
 def inside_any(shapes, xy: np.ndarray) -> np.ndarray:
     """Whether each point (N, 2) lies inside at least one of ``shapes``; (N,) bool."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    if len(shapes) == 1:
-        return shapes[0].contains(xy)
-    result = np.zeros(len(xy), dtype=bool)
-    for shape in shapes:
-        result |= shape.contains(xy)
-    return result
+    return shape_set(shapes).contains(xy)

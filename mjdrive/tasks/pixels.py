@@ -131,6 +131,7 @@ class PixelTask(TaskBase):
         self._steer = 0.0
         self._collided = False
         self._state = None
+        self._departed = False
 
     @classmethod
     def policy_specs(cls, config: PixelConfig) -> dict:
@@ -174,18 +175,16 @@ class PixelTask(TaskBase):
         return self._collided
 
     def measure(self) -> None:
-        self._state = self.world.frenet()
-
-    def _departed(self) -> bool:
-        """Into the oncoming lane beyond departure_distance, or over the curb on the right (the car's
-        centre off the road, 1.75 m from the lane centre in town)."""
-        state = self._state
-        return abs(float(state.d[0])) > self.config.departure_distance or not bool(state.on_road[0])
+        """The Frenet state, and whether the car departed: into the oncoming lane beyond
+        departure_distance, or over the curb on the right (its centre off the road, 1.75 m
+        from the lane centre in town); the on-road test runs only when |d| leaves it open."""
+        self._state = state = self.world.frenet()
+        self._departed = abs(float(state.d[0])) > self.config.departure_distance or not bool(state.on_road[0])
 
     def end_reason(self) -> int:
         if self._collided:
             return COLLISION
-        if self._departed():
+        if self._departed:
             return OFF_ROAD
         if self._state.s[0] >= self.world.route.length - 2.0:
             return COMPLETED
@@ -198,7 +197,7 @@ class PixelTask(TaskBase):
             "lane": cfg.lane_reward * max(0.0, 1.0 - abs(d) / cfg.lane_reward_width),
             "speed": cfg.speed_reward * max(0.0, 1.0 - abs(speed - cfg.target_speed) / cfg.target_speed),
             "collision": cfg.collision_penalty * float(self._collided),
-            "departure": cfg.departure_penalty * float(self._departed() and not self._collided),
+            "departure": cfg.departure_penalty * float(self._departed and not self._collided),
         })
 
     def info(self) -> dict[str, float]:

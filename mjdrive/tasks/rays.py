@@ -136,6 +136,8 @@ class RayTask(TaskBase):
         self._distance = self._previous_distance = 0.0
         self._turn = 0.0
         self._hit = self._off_road = False
+        self._off_map = False
+        self._x = self._y = 0.0  # m: the car's position when the decision was judged
         self._min_ray = 0.0
 
     @classmethod
@@ -203,16 +205,15 @@ class RayTask(TaskBase):
         return self._hit or self._off_road
 
     def measure(self) -> None:
+        """The distance to the destination (and the last one), the car's position and whether it left the map."""
         self._previous_distance, self._distance = self._distance, self._goal_distance()
-
-    def _off_map(self) -> bool:
-        x, y, _ = self.world.car.pose(self.world.data)
-        return not self._inside(x, y, 0.0)
+        self._x, self._y, _ = self.world.car.pose(self.world.data)
+        self._off_map = not self._inside(self._x, self._y, 0.0)
 
     def end_reason(self) -> int:
         if self._hit:
             return COLLISION
-        if self._off_map():
+        if self._off_map:
             return LEFT_MAP
         if self._off_road:
             return OFF_ROAD
@@ -221,18 +222,16 @@ class RayTask(TaskBase):
     def reward(self, reason: int) -> tuple[float, dict[str, float]]:
         """Seed 001 section 4.2."""
         cfg = self.config
-        x, y, _ = self.world.car.pose(self.world.data)
         hit = self._hit or self._off_road
         return summed({
-            "hit": cfg.hit_reward * float(hit or self._off_map()),
+            "hit": cfg.hit_reward * float(hit or self._off_map),
             "goal": cfg.goal_reward * float(self._distance <= cfg.goal_radius and not hit),
             "progress": cfg.closer_reward if self._distance < self._previous_distance else cfg.farther_reward,
-            "edge": cfg.edge_reward * float(not self._inside(x, y, cfg.edge_margin)),
+            "edge": cfg.edge_reward * float(not self._inside(self._x, self._y, cfg.edge_margin)),
         })
 
     def info(self) -> dict[str, float]:
-        x, y, _ = self.world.car.pose(self.world.data)
-        return {"distance": self._distance, "x": float(x), "y": float(y), "min_ray": self._min_ray,
+        return {"distance": self._distance, "x": float(self._x), "y": float(self._y), "min_ray": self._min_ray,
                 "turn": self._turn}
 
     # --- control and sensing ------------------------------------------------------------

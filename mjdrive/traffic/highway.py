@@ -24,6 +24,8 @@ from mjdrive.roads import RoadNetwork
 from mjdrive.traffic.idm import NO_LEADER_GAP, IDMConfig, MOBILConfig, idm_acceleration, mobil_gain
 
 _LANE_KEY = 1e7  # m; sort key = lane * _LANE_KEY + s keeps lanes apart
+# The sentinel entries' owner, lane and s or speed (see _Entries).
+_SENTINEL, _NO_LANE, _ZERO = np.array([-2]), np.array([-1]), np.array([0.0])
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,32 @@ class HighwayTrafficConfig:
     def validate(self, capacity: int) -> None:
         check_range("HighwayTrafficConfig.vehicles", self.vehicles, 0, capacity, integer=True)
         check_interval("HighwayTrafficConfig.desired_speed", self.desired_speed, 0.0, 60.0, "m/s")
+
+
+@dataclass(frozen=True)
+class _Entries:
+    """Everyone on the road by lane, sorted by key = lane * ``_LANE_KEY`` + s; arrays of shape (E,).
+
+    A vehicle changing lanes is in both lanes; the ego is in every lane its body
+    overlaps (``ego_lanes``). Everyone has the same footprint (the ego is the same car).
+    The first and last entries are sentinels (keys -inf and +inf, lane -1, owner -2),
+    so that a search stepping past the first or last vehicle needs no bounds check.
+
+    Attributes:
+        key: the sort key (m).
+        owner: vehicle index; -1 the ego, -2 a sentinel.
+        lane: lane index of the entry; -1 a sentinel.
+        s: progress along the reference (m).
+        speed: m/s.
+        ego_lanes: the lanes holding an entry of the ego.
+    """
+
+    key: np.ndarray
+    owner: np.ndarray
+    lane: np.ndarray
+    s: np.ndarray
+    speed: np.ndarray
+    ego_lanes: list[int]
 
 
 @dataclass
@@ -174,7 +202,7 @@ class HighwayTraffic:
         # Start no faster than lets each car stop behind whatever is ahead (the ego
         # included) at its comfortable deceleration, and near the equilibrium speed.
         self.speed[free] = desired
-        gaps, leader_speed = self._leaders(ego, free)
+        gaps, leader_speed = self._leaders(self._entries(ego), free)
         idm = self.config.idm
         room = np.maximum(gaps - idm.min_gap, 0.0)
         stoppable = np.sqrt(leader_speed ** 2 + 2.0 * idm.comfort_decel * room)
@@ -198,11 +226,11 @@ class HighwayTraffic:
             self.ego_leader = self._leader_of(ego, entries)
         if len(idx) == 0:
             return
-        gaps, leader_speed = self._leaders(ego, idx, entries=entries)
+        gaps, leader_speed = self._leaders(entries, idx)
         accel = idm_acceleration(self.speed[idx], self.desired[idx], gaps, leader_speed, self.config.idm)
         self.accel[idx] = accel
         if self._decision_clock(dt):
-            self._change_lanes(ego, idx, accel)
+            self._change_lanes(entries, idx, accel)  # nobody has moved since the entries were taken
         self._move(dt, idx, accel)
         gone = self.active & (self.s > self.reference.length - self.front)
         self.active[gone] = False
@@ -215,109 +243,113 @@ class HighwayTraffic:
         self._until_decision += self.config.mobil.decision_period
         return True
 
-    def _entries(self, ego: EgoOnRoad | None):
-        """Everyone on the road by lane, sorted: (key, owner, s, speed); owner -1 = ego.
+    def _ego_lanes(self, ego: EgoOnRoad) -> list[int]:
+        """The lanes the ego's body overlaps."""
+        reach = 0.5 * self.lane_width + ego.half_width
+        return [lane for lane, offset in enumerate(self.offsets.tolist()) if abs(offset - ego.d) < reach]
 
-        A vehicle changing lanes is in both lanes; the ego is in every lane its
-        body overlaps. Everyone has the same footprint (the ego is the same car).
-        """
+    def _entries(self, ego: EgoOnRoad | None) -> _Entries:
+        """Everyone on the road by lane, sorted (see :class:`_Entries`)."""
         idx = np.flatnonzero(self.active)
-        changing = idx[self.target[idx] != self.lane[idx]]
-        owners = np.concatenate([idx, changing])
-        lanes = np.concatenate([self.lane[idx], self.target[changing]])
-        s, speed = self.s[owners], self.speed[owners]
-        if ego is not None:
-            ego_lanes = np.flatnonzero(np.abs(self.offsets - ego.d) < 0.5 * self.lane_width + ego.half_width)
-            n = len(ego_lanes)
-            owners = np.concatenate([owners, np.full(n, -1)])
-            lanes = np.concatenate([lanes, ego_lanes])
-            s = np.concatenate([s, np.full(n, ego.s)])
-            speed = np.concatenate([speed, np.full(n, ego.speed)])
+        lane = self.lane[idx]
+        changing = idx[self.target[idx] != lane]
+        vehicles = np.concatenate([idx, changing])
+        ego_lanes = [] if ego is None else self._ego_lanes(ego)
+        n = len(ego_lanes)
+        # The sentinels first and last in the unsorted arrays too: a stable sort keeps them there.
+        owner = np.concatenate([_SENTINEL, vehicles, np.full(n, -1), _SENTINEL])
+        lanes = np.concatenate([_NO_LANE, lane, self.target[changing], np.array(ego_lanes, dtype=int), _NO_LANE])
+        s = np.concatenate([_ZERO, self.s[vehicles], np.full(n, 0.0 if ego is None else ego.s), _ZERO])
+        speed = np.concatenate([_ZERO, self.speed[vehicles], np.full(n, 0.0 if ego is None else ego.speed), _ZERO])
         key = lanes * _LANE_KEY + s
+        key[0], key[-1] = -np.inf, np.inf
         order = np.argsort(key, kind="stable")
-        return key[order], owners[order], s[order], speed[order]
+        return _Entries(key[order], owner[order], lanes[order], s[order], speed[order], ego_lanes)
 
-    def _leaders(self, ego, idx, lanes=None, entries=None):
+    def _leaders(self, entries: _Entries, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gap (m) to and speed (m/s) of the nearest vehicle ahead of each of ``idx``
-        in ``lanes`` (default: every lane it occupies)."""
-        entries = entries or self._entries(ego)
-        if lanes is not None:
-            return self._ahead(entries, idx, lanes)
-        gaps, speeds = self._ahead(entries, idx, self.lane[idx])
-        changing = self.target[idx] != self.lane[idx]
+        in every lane it occupies."""
+        s, speed, lane, target = self.s[idx], self.speed[idx], self.lane[idx], self.target[idx]
+        gaps, speeds = self._ahead(entries, s, speed, lane)
+        changing = target != lane
         if not changing.any():
             return gaps, speeds
-        g2, v2 = self._ahead(entries, idx, self.target[idx])
+        g2, v2 = self._ahead(entries, s, speed, target)
         closer = changing & (g2 < gaps)
         return np.where(closer, g2, gaps), np.where(closer, v2, speeds)
 
-    def _ahead(self, entries, idx, lanes):
-        key, owner, s, speed = entries
+    def _ahead(self, entries: _Entries, s, speed, lanes) -> tuple[np.ndarray, np.ndarray]:
+        """(gap m, speed m/s) of the nearest entry ahead of vehicles at ``s`` (m) in ``lanes``;
+        (``NO_LEADER_GAP``, their own ``speed``) where there is none."""
         # side="right" passes over the vehicle's own entry, whose key is equal.
-        pos = np.searchsorted(key, lanes * _LANE_KEY + self.s[idx], side="right")
-        p = np.minimum(pos, len(key) - 1)
-        valid = (pos < len(key)) & ((key[p] // _LANE_KEY).astype(int) == lanes)
-        gaps = np.where(valid, s[p] - self.s[idx] - self.length, NO_LEADER_GAP)
-        return gaps, np.where(valid, speed[p], self.speed[idx])
+        pos = entries.key.searchsorted(lanes * _LANE_KEY + s, side="right")
+        valid = entries.lane[pos] == lanes
+        gaps = np.where(valid, entries.s[pos] - s - self.length, NO_LEADER_GAP)
+        return gaps, np.where(valid, entries.speed[pos], speed)
 
-    def _behind(self, entries, s_query, lanes):
+    def _behind(self, entries: _Entries, s_query, lanes):
         """(owner, gap to us, speed) of the nearest entry behind ``s_query`` in ``lanes``."""
-        key, owner, s, speed = entries
-        pos = np.searchsorted(key, lanes * _LANE_KEY + s_query, side="left") - 1
-        p = np.maximum(pos, 0)
-        valid = (pos >= 0) & ((key[p] // _LANE_KEY).astype(int) == lanes)
-        gap = np.where(valid, s_query - s[p] - self.length, NO_LEADER_GAP)
-        return np.where(valid, owner[p], -2), gap, np.where(valid, speed[p], 0.0)
+        pos = entries.key.searchsorted(lanes * _LANE_KEY + s_query, side="left") - 1
+        valid = entries.lane[pos] == lanes
+        gap = np.where(valid, s_query - entries.s[pos] - self.length, NO_LEADER_GAP)
+        return np.where(valid, entries.owner[pos], -2), gap, np.where(valid, entries.speed[pos], 0.0)
 
-    def _occupied(self, entries, lanes, s_query) -> np.ndarray:
+    def _occupied(self, entries: _Entries, lanes, s_query) -> np.ndarray:
         """Whether anyone in ``lanes`` is within a car length plus the minimum gap of ``s_query``."""
-        key = entries[0]
+        key = entries.key
         reach = self.length + self.config.idm.min_gap
-        lo = np.searchsorted(key, lanes * _LANE_KEY + s_query - reach, side="left")
-        hi = np.searchsorted(key, lanes * _LANE_KEY + s_query + reach, side="right")
+        lo = key.searchsorted(lanes * _LANE_KEY + s_query - reach, side="left")
+        hi = key.searchsorted(lanes * _LANE_KEY + s_query + reach, side="right")
         return hi > lo
 
-    def _follower_accel(self, owner, gap, leader_speed, speed, ego):
-        """IDM acceleration of the followers ``owner`` (-1 ego, -2 none) for a gap and leader speed."""
-        desired = np.where(owner >= 0, self.desired[np.maximum(owner, 0)], speed + 5.0)
-        accel = idm_acceleration(speed, desired, gap, leader_speed, self.config.idm)
-        return np.where(owner == -2, 0.0, accel)
+    def _change_lanes(self, entries: _Entries, idx, accel) -> None:
+        """MOBIL for every settled vehicle past its cooldown; at most one change each.
 
-    def _change_lanes(self, ego, idx, accel) -> None:
-        """MOBIL for every settled vehicle past its cooldown; at most one change each."""
+        The candidates' neighbours in their own lane and both adjacent lanes come
+        from one search each, and all the IDM accelerations MOBIL compares from one
+        call: in each of the three lanes, the follower's with us as its leader
+        (``a_follow``) and with the leader ahead of us instead (``a_gone``); and ours
+        behind the leader in each adjacent lane (``a_self_new``).
+        """
         cfg = self.config.mobil
         settled = (self.target[idx] == self.lane[idx]) & (self.since_change[idx] >= cfg.cooldown)
         cand = idx[settled]
-        if len(cand) == 0:
+        n = len(cand)
+        if n == 0:
             return
-        entries = self._entries(ego)
         a_self = accel[settled]
-        lane = self.lane[cand]
-        # The old follower now, and what it would see if we left.
-        of_owner, of_gap, of_speed = self._behind(entries, self.s[cand], lane)
-        a_of = self._follower_accel(of_owner, of_gap, self.speed[cand], of_speed, ego)
-        old_leader_gap, old_leader_speed = self._ahead(entries, cand, lane)
-        a_of_new = self._follower_accel(of_owner, of_gap + old_leader_gap + self.length,
-                                        old_leader_speed, of_speed, ego)
-        best_gain = np.full(len(cand), -np.inf)
+        lane, s, speed = self.lane[cand], self.s[cand], self.speed[cand]
+        # Rows: the own lane, then the lane to the left (index - 1), then to the right,
+        # clipped to the road (the ``ok`` mask drops those below).
+        lanes = np.concatenate([lane, np.maximum(lane - 1, 0), np.minimum(lane + 1, len(self.offsets) - 1)])
+        s3, speed3 = np.tile(s, 3), np.tile(speed, 3)
+        lead_gap, lead_speed = self._ahead(entries, s3, speed3, lanes)
+        owner, gap, follower_speed = self._behind(entries, s3, lanes)
+        follower_desired = np.where(owner >= 0, self.desired[np.maximum(owner, 0)], follower_speed + 5.0)
+        accels = idm_acceleration(
+            np.concatenate([follower_speed, follower_speed, speed3[n:]]),
+            np.concatenate([follower_desired, follower_desired, np.tile(self.desired[cand], 2)]),
+            np.concatenate([gap, gap + lead_gap + self.length, lead_gap[n:]]),
+            np.concatenate([speed3, lead_speed, lead_speed[n:]]),
+            self.config.idm)
+        none_behind = np.concatenate([owner == -2, owner == -2])
+        accels[:6 * n][none_behind] = 0.0
+        a_follow, a_gone = accels[:3 * n].reshape(3, n), accels[3 * n:6 * n].reshape(3, n)
+        a_self_new = accels[6 * n:].reshape(2, n)
+        occupied = self._occupied(entries, lanes[n:], s3[n:]).reshape(2, n)
+        lead_gap, gap, lanes = lead_gap.reshape(3, n), gap.reshape(3, n), lanes.reshape(3, n)
+        best_gain = np.full(n, -np.inf)
         best_lane = lane.copy()
-        for step, bias in ((-1, -cfg.keep_right_bias), (+1, cfg.keep_right_bias)):  # left, right
-            new = lane + step
-            ok = (new >= 0) & (new < len(self.offsets))
-            new = np.clip(new, 0, len(self.offsets) - 1)
-            lead_gap, lead_speed = self._ahead(entries, cand, new)
-            nf_owner, nf_gap, nf_speed = self._behind(entries, self.s[cand], new)
-            a_self_new = idm_acceleration(self.speed[cand], self.desired[cand], lead_gap, lead_speed,
-                                          self.config.idm)
-            a_nf = self._follower_accel(nf_owner, nf_gap + lead_gap + self.length,
-                                        lead_speed, nf_speed, ego)
-            a_nf_new = self._follower_accel(nf_owner, nf_gap, self.speed[cand], nf_speed, ego)
-            gain, safe = mobil_gain(a_self, a_self_new, a_nf, a_nf_new, a_of, a_of_new, cfg)
+        for k, (step, bias) in enumerate(((-1, -cfg.keep_right_bias), (+1, cfg.keep_right_bias))):  # left, right
+            row = k + 1  # this lane's row in lanes, lead_gap, gap, a_follow and a_gone
+            new = lanes[row]
+            ok = (lane + step >= 0) & (lane + step < len(self.offsets))
+            gain, safe = mobil_gain(a_self, a_self_new[k], a_gone[row], a_follow[row], a_follow[0], a_gone[0], cfg)
             gain = gain + bias
             # Room beside us (nobody overlapping, even at the same s) and safe for us
             # too: no hard braking behind the new leader (as highway-env checks).
-            room = (~self._occupied(entries, new, self.s[cand]) & (lead_gap > self.config.idm.min_gap)
-                    & (nf_gap > self.config.idm.min_gap) & (a_self_new >= -cfg.safe_decel))
+            room = (~occupied[k] & (lead_gap[row] > self.config.idm.min_gap)
+                    & (gap[row] > self.config.idm.min_gap) & (a_self_new[k] >= -cfg.safe_decel))
             better = ok & safe & room & (gain > cfg.threshold) & (gain > best_gain)
             best_gain = np.where(better, gain, best_gain)
             best_lane = np.where(better, new, best_lane)
@@ -349,16 +381,20 @@ class HighwayTraffic:
         speed = self.speed[idx]
         new_speed = np.maximum(speed + accel * dt, 0.0)
         advance = 0.5 * (speed + new_speed) * dt  # exact for constant acceleration until a stop
-        # Arc length along a lane at offset d is (1 - k d) times the reference's.
-        k = self.reference.curvature(self.s[idx])
-        self.s[idx] += advance / np.maximum(1.0 - k * self.d[idx], 0.5)
+        if self.reference.straight:  # every lane as long as the reference: the factor below is 1
+            self.s[idx] += advance
+        else:  # arc length along a lane at offset d is (1 - k d) times the reference's
+            k = self.reference.curvature(self.s[idx])
+            self.s[idx] += advance / np.maximum(1.0 - k * self.d[idx], 0.5)
         self.speed[idx] = new_speed
         # Lateral: slide towards the target lane centre at a constant rate.
-        goal = self.offsets[self.target[idx]]
+        target, d = self.target[idx], self.d[idx]
+        goal = self.offsets[target]
         rate = self.lane_width / self.config.mobil.duration
-        self.d[idx] += np.clip(goal - self.d[idx], -rate * dt, rate * dt)
-        arrived = (np.abs(goal - self.d[idx]) < 1e-6) & (self.target[idx] != self.lane[idx])
-        self.lane[idx[arrived]] = self.target[idx[arrived]]
+        d += np.minimum(np.maximum(goal - d, -rate * dt), rate * dt)
+        self.d[idx] = d
+        arrived = idx[(np.abs(goal - d) < 1e-6) & (target != self.lane[idx])]
+        self.lane[arrived] = self.target[arrived]
 
     def _poisson(self, dt: float, ego: EgoOnRoad) -> None:
         cfg = self.config.poisson
@@ -374,10 +410,9 @@ class HighwayTraffic:
 
     def _free(self, lane: int, s: float, ego: EgoOnRoad) -> bool:
         """Whether a vehicle fits at (lane, s) with the spawn gap to everyone."""
-        key, owner, s_all, _ = self._entries(ego)
-        in_lane = (key // _LANE_KEY).astype(int) == lane
+        entries = self._entries(ego)
         margin = self.length + self.config.spawn_gap
-        return not np.any(in_lane & (np.abs(s_all - s) < margin))
+        return not np.any((entries.lane == lane) & (np.abs(entries.s - s) < margin))
 
     # --- output ----------------------------------------------------------------------------------
 
@@ -385,26 +420,29 @@ class HighwayTraffic:
         """World poses [x, y, yaw] of all ``capacity`` slots, (capacity, 3); inactive rows are garbage."""
         xy, heading = self.reference.pose_at(self.s, self.d)
         # Heading follows the lateral slide during a lane change.
-        goal = self.offsets[self.target]
-        lateral_rate = np.sign(goal - self.d) * (self.lane_width / self.config.mobil.duration)
-        lateral_rate = np.where(np.abs(goal - self.d) > 1e-6, lateral_rate, 0.0)
-        slip = np.arctan2(lateral_rate, np.maximum(self.speed, 1.0))
-        return np.column_stack([xy, heading + slip])
+        to_goal = self.offsets[self.target] - self.d
+        lateral_rate = np.where(np.abs(to_goal) > 1e-6,
+                                np.sign(to_goal) * (self.lane_width / self.config.mobil.duration), 0.0)
+        poses = np.empty((self.capacity, 3))
+        poses[:, :2] = xy
+        poses[:, 2] = heading + np.arctan2(lateral_rate, np.maximum(self.speed, 1.0))
+        return poses
 
-    def _leader_of(self, ego: EgoOnRoad, entries) -> tuple[float, float]:
+    def _leader_of(self, ego: EgoOnRoad, entries: _Entries) -> tuple[float, float]:
         """(gap m, speed m/s) of the nearest vehicle ahead of the ego in the lanes it
         overlaps; (``NO_LEADER_GAP``, ego speed) if none."""
-        key, owner, s, speed = entries
+        key, owner = entries.key, entries.owner
         best = (NO_LEADER_GAP, ego.speed)
-        for lane in np.flatnonzero(np.abs(self.offsets - ego.d) < 0.5 * self.lane_width + ego.half_width):
-            # the first car after the ego in this lane's run of the sorted entries
-            pos = int(np.searchsorted(key, lane * _LANE_KEY + ego.s, side="right"))
-            while pos < len(key) and key[pos] < (lane + 1) * _LANE_KEY and owner[pos] < 0:
+        for lane in entries.ego_lanes:
+            # the first car after the ego in this lane's run of the sorted entries (the
+            # sentinel's infinite key ends every run)
+            pos = int(key.searchsorted(lane * _LANE_KEY + ego.s, side="right"))
+            while key[pos] < (lane + 1) * _LANE_KEY and owner[pos] < 0:
                 pos += 1  # the ego's own entry
-            if pos < len(key) and key[pos] < (lane + 1) * _LANE_KEY:
-                gap = float(s[pos] - ego.s - self.length)
+            if key[pos] < (lane + 1) * _LANE_KEY:
+                gap = float(entries.s[pos] - ego.s - self.length)
                 if gap < best[0]:
-                    best = (gap, float(speed[pos]))
+                    best = (gap, float(entries.speed[pos]))
         return best
 
     def ego_on_road(self, pose: np.ndarray, speed: float) -> EgoOnRoad:

@@ -16,6 +16,7 @@ than b_safe) and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,6 +53,24 @@ def idm_acceleration(speed, desired_speed, gap, leader_speed, config: IDMConfig)
     interaction = (wanted / np.maximum(gap, 0.1)) ** 2
     accel = config.max_accel * (free - interaction)
     return np.minimum(np.maximum(accel, -config.max_decel), config.max_accel)
+
+
+def idm_acceleration_one(speed: float, desired_speed: float, gap: float, leader_speed: float,
+                         config: IDMConfig) -> float:
+    """:func:`idm_acceleration` of one vehicle (m/s^2), in Python floats, several times faster.
+
+    The same number as :func:`idm_acceleration` on scalars, which numpy computes in scalar
+    arithmetic (its powers are C's ``pow``, as Python's ``**`` is); ``np.maximum(a, b)`` is
+    written ``max(b, a)``, which agrees with it on a tie of 0.0 and -0.0.
+    """
+    closing = speed - leader_speed
+    wanted = config.min_gap + max(
+        speed * config.time_headway + speed * closing / (2.0 * math.sqrt(config.max_accel * config.comfort_decel)),
+        0.0)
+    free = 1.0 - (speed / max(0.1, desired_speed)) ** config.delta
+    interaction = (wanted / max(0.1, gap)) ** 2
+    accel = config.max_accel * (free - interaction)
+    return min(config.max_accel, max(-config.max_decel, accel))
 
 
 @dataclass(frozen=True)

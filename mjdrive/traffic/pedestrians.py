@@ -161,12 +161,12 @@ class Pedestrians:
     def poses(self) -> np.ndarray:
         """World poses [x, y, yaw] of every walker, shape (count, 3)."""
         out = np.zeros((self.config.count, 3))
-        for k, loop in enumerate(self.loops):
-            on = np.flatnonzero((self.loop == k) & (self.mode != CROSSING))
-            if len(on):
-                xy, heading = loop.pose_at(self.s[on])
-                out[on, :2] = xy
-                out[on, 2] = heading + np.where(self.direction[on] < 0, np.pi, 0.0)
+        on_loops = self.mode != CROSSING
+        for k in np.unique(self.loop[on_loops]):  # only the loops someone walks
+            on = np.flatnonzero((self.loop == k) & on_loops)
+            xy, heading = self.loops[k].pose_at(self.s[on])
+            out[on, :2] = xy
+            out[on, 2] = heading + np.where(self.direction[on] < 0, np.pi, 0.0)
         for i in np.flatnonzero(self.mode == CROSSING):
             c = self.crossings[self.crossing[i]]
             start, end = np.array(c.start), np.array(c.end)

@@ -59,9 +59,17 @@ class Signals:
         self._cycle = self._arms * (cfg.green + cfg.yellow) + cfg.walk
         # Junctions start their cycles staggered, deterministically.
         self._offset = (7.0 * self.approach_junction) % self._cycle
+        self._last_lights: tuple[float, np.ndarray] | None = None  # (time, lights): asked several times a step
 
     def lights(self, time: float) -> np.ndarray:
-        """RED/YELLOW/GREEN for every approach at ``time`` (s), shape (approaches,)."""
+        """RED/YELLOW/GREEN for every approach at ``time`` (s), shape (approaches,), read-only."""
+        if self._last_lights is None or self._last_lights[0] != time:
+            lights = self._lights(time)
+            lights.flags.writeable = False
+            self._last_lights = (time, lights)
+        return self._last_lights[1]
+
+    def _lights(self, time: float) -> np.ndarray:
         cfg = self.config
         t = (time + self._offset) % self._cycle
         slot = cfg.green + cfg.yellow
