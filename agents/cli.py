@@ -247,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
     run = {"rollout": _run_rollout, "train": _run_train, "eval": _run_eval}[args.command]
     try:
         return run(args)
-    except (ValueError, IndexError, OSError) as error:
+    except (ValueError, IndexError, OSError, ImportError) as error:
         print(f"mjdrive {args.command}: error: {error}", file=sys.stderr)
         return 2
 

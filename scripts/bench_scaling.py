@@ -105,9 +105,9 @@ def print_table(rows: list[dict]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="worker counts (default 1 2)")
-    parser.add_argument("--eval-tasks", nargs="+", default=["supervisor", "highway"],
+    parser.add_argument("--eval-tasks", nargs="*", default=["supervisor", "highway"],
                         help="tasks whose shipped policies are evaluated (town tasks: on route 0)")
-    parser.add_argument("--episodes", type=int, nargs="+", default=[8, 60],
+    parser.add_argument("--episodes", type=int, nargs="*", default=[8, 60],
                         help="evaluation episodes per row, one count per --eval-tasks entry")
     parser.add_argument("--train-task", default="highway", help="task trained for the collection rows")
     parser.add_argument("--frames", type=int, default=3000, help="training frames per row")

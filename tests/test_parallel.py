@@ -9,6 +9,7 @@ import pytest
 
 import mjdrive  # noqa: F401
 from agents.cli import main
+from agents.cluster import ray_init_options
 from agents.evaluation.episodes import episode_seeds, run_episodes
 from agents.evaluation.workers import EpisodeJob, EpisodeRunner
 from agents.learner.checkpoints import load_state
@@ -100,8 +101,7 @@ def test_the_learner_device_is_checked_and_cpu_trains(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def local_ray():
     ray = pytest.importorskip("ray", reason="ray is an optional extra: pip install -e '.[ray]'")
-    ray.init(num_cpus=2, log_to_driver=False, include_dashboard=False,
-             runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "LP_NUM_THREADS": "0"}})
+    ray.init(**ray_init_options(2), include_dashboard=False)
     yield ray
     ray.shutdown()
 

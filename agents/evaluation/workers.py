@@ -25,13 +25,11 @@ from multiprocessing import get_context
 
 from tqdm import tqdm
 
+from agents.cluster import WORKER_ENV, import_ray, ray_init_options, use_ray
 from agents.evaluation.episodes import Episode, run_episodes
 from agents.learner.policies import GuidePolicy, Policy
 from agents.rules.avoidance import AvoidanceConfig, AvoidanceLayer
 from mjdrive.envs import make_env
-
-RAY_INSTALL = "pip install -c constraints.txt -e '.[ray]'"
-
 
 @dataclass(frozen=True)
 class EpisodeJob:
@@ -72,7 +70,7 @@ class EpisodeRunner:
         if not (isinstance(workers, int) and 1 <= workers <= 1024):
             raise ValueError(f"workers must be an integer in [1, 1024], got {workers!r}")
         self.workers = workers
-        self.ray = ray or bool(os.environ.get("RAY_ADDRESS"))
+        self.ray = use_ray(ray)
         self._pool = None
         self._remote = None
 
@@ -104,20 +102,16 @@ class EpisodeRunner:
 
     def _run_in_workers(self, job, seeds, progress, desc) -> list[Episode]:
         if self._pool is None:
-            os.environ.setdefault("OMP_NUM_THREADS", "1")  # the workers inherit it
+            for name, value in WORKER_ENV.items():  # the workers inherit these
+                os.environ.setdefault(name, value)
             self._pool = ProcessPoolExecutor(self.workers, mp_context=get_context("spawn"))
         futures = [self._pool.submit(run_one_episode, job, k, seed) for k, seed in enumerate(seeds)]
         return _gather((future.result() for future in as_completed(futures)), len(seeds), progress, desc)
 
     def _run_on_ray(self, job, seeds, progress, desc) -> list[Episode]:
-        try:
-            import ray
-        except ImportError:
-            raise RuntimeError(f"--ray needs ray installed: {RAY_INSTALL}") from None
+        ray = import_ray()
         if not ray.is_initialized():
-            local = {} if os.environ.get("RAY_ADDRESS") else {"num_cpus": self.workers}
-            ray.init(**local, runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "LP_NUM_THREADS": "0"}},
-                     log_to_driver=False)
+            ray.init(**ray_init_options(self.workers))
         if self._remote is None:
             self._remote = ray.remote(num_cpus=1)(run_one_episode)
         job_ref = ray.put(job)

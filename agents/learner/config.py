@@ -111,7 +111,7 @@ class RunConfig:
     eval_episodes: int = 8
     checkpoint_interval: int = 10000       # frames between checkpoints
     threads: int = 1                       # torch threads: 2 were measured ~12x slower on 2 cores
-    workers: int = 1                       # collector processes (torchrl's MultiSyncCollector); 1: this process
+    workers: int = 1                       # collector processes (torchrl's MultiAsyncCollector); 1: this process
     ray: bool = False                      # collect on Ray (torchrl's RayCollector), run.workers collectors
     device: str = "cpu"                    # the learner's: networks, loss, replay storage ("cuda", "cuda:1")
 

@@ -9,7 +9,7 @@ log, evaluate, save. The parts:
 * :class:`Learner`: torchrl's actor, exploration, loss, target updater, optimiser and
   replay buffer (built in :mod:`agents.learner.dqn`), and their state, on ``run.device``;
 * :func:`make_collector`: torchrl's collector: in this process, in ``run.workers``
-  processes (``MultiSyncCollector``) or on Ray (``RayCollector``); the worlds stay on the CPU;
+  processes (``MultiAsyncCollector``) or on Ray (``RayCollector``); the worlds stay on the CPU;
 * :class:`Evaluator`: greedy evaluations on fixed episodes, keeping the best policy;
 * :class:`RunFiles`: the run directory's files.
 
@@ -31,10 +31,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.collectors import Collector, MultiAsyncCollector
 from torchrl.data import Categorical
 from torchrl.envs import Compose, RewardScaling, RewardSum, TransformedEnv
 
+from agents.cluster import WORKER_ENV, import_ray, ray_init_options, use_ray
 from agents.evaluation.episodes import episode_seeds, run_episodes, summarise
 from agents.learner.checkpoints import PolicyFile, load_state, save_state
 from agents.learner.config import ALGORITHMS
@@ -237,11 +238,16 @@ def collector_action_spec(run: Run) -> Categorical:
 
 
 def make_collector(run: Run, policy, frames: int):
-    """torchrl's collector for ``run`` resuming at ``frames``: one ``Collector`` in this process, a
-    ``MultiSyncCollector`` of ``run.workers`` processes, or with ``run.ray`` a ``RayCollector`` of
-    ``run.workers`` collectors. The workers share ``run.num_worlds`` worlds and each batch's
-    ``run.frames_per_batch`` frames evenly; worker w's worlds draw from seed ``seed + frames + w``
-    (+ 7919 w: apart from the others'). The policy runs on ``run.device``, the worlds on the CPU."""
+    """torchrl's collector for ``run`` resuming at ``frames``: one ``Collector`` in this process, or
+    ``run.workers`` collectors in processes (``MultiAsyncCollector``) or on Ray (``RayCollector``).
+
+    The workers share ``run.num_worlds`` worlds evenly; each batch is ``run.frames_per_batch``
+    frames of one worker, handed over as it comes, so the workers go on collecting while the
+    learner updates (a synchronous collector, which waits for all workers and then for the
+    learner, was measured no faster than one process here: docs/benchmarks.md). Worker w's
+    worlds draw from seed ``seed + frames + 7919 w``. The policy runs on ``run.device``, the
+    worlds on the CPU.
+    """
     settings = run.config.run
     workers = settings.workers
     envs = [TrainingEnv(run.task, run.config.task, settings.num_worlds // workers, run.seed + frames + 7919 * w,
@@ -249,22 +255,22 @@ def make_collector(run: Run, policy, frames: int):
     common = dict(frames_per_batch=settings.frames_per_batch, total_frames=-1,
                   init_random_frames=max(0, settings.init_random_frames - frames),
                   policy_device=settings.device, env_device="cpu", storing_device="cpu")
-    if settings.ray or os.environ.get("RAY_ADDRESS"):
+    if use_ray(settings.ray):
+        import_ray()
         from torchrl.collectors.distributed import RayCollector
 
         # total_frames: torchrl 0.15's RayCollector takes -1 ("no end") as a goal already reached.
-        collector = RayCollector(envs, policy, collector_class=Collector, num_collectors=workers, sync=True,
+        collector = RayCollector(envs, policy, collector_class=Collector, num_collectors=workers, sync=False,
                                  remote_configs={"num_cpus": 1, "num_gpus": 0},
-                                 ray_init_config=None if os.environ.get("RAY_ADDRESS") else
-                                 {"num_cpus": workers, "log_to_driver": False,
-                                  "runtime_env": {"env_vars": {"OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "LP_NUM_THREADS": "0"}}},
+                                 ray_init_config=ray_init_options(workers),
                                  **{**common, "total_frames": 2**62})
         collector.update_policy_weights_(policy)  # the first sync names the policy later ones copy from
         return collector
     if workers == 1:
         return Collector(envs[0](), policy, **common)
-    os.environ.setdefault("OMP_NUM_THREADS", "1")  # the worker processes inherit it
-    return MultiSyncCollector(envs, policy, num_threads=settings.threads, **common)
+    for name, value in WORKER_ENV.items():  # the worker processes inherit these
+        os.environ.setdefault(name, value)
+    return MultiAsyncCollector(envs, policy, num_threads=settings.threads, **common)
 
 
 class _Log:
