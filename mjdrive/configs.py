@@ -76,7 +76,9 @@ def _set(config, path: list[str], value, full_key: str):
 
 def _parse(value, hint, current, key: str):
     if not isinstance(value, str):
-        return tuple(value) if isinstance(current, tuple) else value
+        if isinstance(current, tuple):  # one value where a tuple is expected is a tuple of one
+            return tuple(value) if isinstance(value, (list, tuple)) else (value,)
+        return value
     try:
         if isinstance(current, bool):
             lowered = value.lower()
@@ -88,10 +90,22 @@ def _parse(value, hint, current, key: str):
         if isinstance(current, float):
             return float(value)
         if isinstance(current, tuple):
-            parsed = json.loads(value.replace("(", "[").replace(")", "]"))
-            return tuple(parsed)
+            return _parse_tuple(value)
         if current is None and hint is not None:
             return None if value.lower() == "none" else value
     except (ValueError, json.JSONDecodeError):
         raise ValueError(f"config key {key!r} must be a {type(current).__name__}, got {value!r}") from None
     return value
+
+
+def _parse_tuple(text: str) -> tuple:
+    """A tuple from JSON-like text, as users write it: ``[10, 20]``, ``(10, 20)``, ``(10,)``,
+    ``10, 20`` or a single ``10``."""
+    text = text.strip()
+    if text.startswith("(") and text.endswith(")"):
+        text = text[1:-1]
+    elif text.startswith("[") and text.endswith("]"):
+        text = text[1:-1]
+    text = text.strip().removesuffix(",")  # Python's one-element tuple, (10,)
+    parsed = json.loads(f"[{text}]".replace("(", "[").replace(")", "]"))
+    return tuple(tuple(v) if isinstance(v, list) else v for v in parsed)

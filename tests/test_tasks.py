@@ -11,6 +11,7 @@ from mjdrive.tasks import (
     BrakingTask,
     DrivingConfig,
     DrivingTask,
+    task_config,
 )
 from mjdrive.tasks.actions import TABLE_I, table_controls
 from mjdrive.tasks.base import COLLISION, COMPLETED, OFF_ROAD, STOPPED, TIME_LIMIT
@@ -138,6 +139,24 @@ def test_bad_actions_and_configs_are_named():
         override(DrivingConfig(), {"actions.speed_limit": "fast"})
     config = override(DrivingConfig(), parse_overrides(["traffic=3", "actions.speed_limit=5.5", "routes=[0,2]"]))
     assert (config.traffic, config.actions.speed_limit, config.routes) == (3, 5.5, (0, 2))
+
+
+def test_one_value_where_a_tuple_is_expected_is_a_tuple_of_one():
+    highway = task_config("highway")
+    for written, expected in [("10", (10,)), ("(10,)", (10,)), ("[10]", (10,)), ("10, 20", (10, 20)),
+                              ("(20, 40)", (20, 40)), ("[20, 40,]", (20, 40)), (10, (10,)), ([10, 20], (10, 20))]:
+        assert override(highway, {"vehicles": written}).vehicles == expected, written
+    with pytest.raises(ValueError, match="'vehicles' must be a tuple, got 'ten'"):
+        override(highway, {"vehicles": "ten"})
+
+
+def test_a_field_the_task_would_overwrite_is_refused_naming_the_field_that_wins():
+    pixels = task_config("pixels")
+    with pytest.raises(ValueError, match=r"sensors.camera_width \(96\) is set by PixelConfig.image_size"):
+        override(pixels, {"sensors.camera_width": "96"})
+    both = override(pixels, {"image_size": "96", "sensors.camera_width": "96", "sensors.camera_height": "96"})
+    assert both.image_size == both.sensors.camera_width == 96
+    assert override(pixels, {"image_size": "64"}).image_size == 64  # the sensor size follows it
 
 
 def test_driving_rejects_out_of_range_actions(driving):

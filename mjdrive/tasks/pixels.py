@@ -94,6 +94,12 @@ class PixelConfig:
         check_range("PixelConfig.start_heading", self.start_heading, 0.0, 0.5, "rad")
         check_range("PixelConfig.traffic", self.traffic, 0, 200, integer=True)
         check_range("PixelConfig.control_period", self.control_period, 0.01, 0.5, "s")
+        default = SensorConfig()
+        for name in ("camera_width", "camera_height"):
+            size = getattr(self.sensors, name)
+            if size not in (getattr(default, name), self.image_size):
+                raise ValueError(f"PixelConfig.sensors.{name} ({size}) is set by PixelConfig.image_size "
+                                 f"({self.image_size}), which wins: set image_size instead")
         check_range("PixelConfig.action_repeat", self.action_repeat, 1, 20, integer=True)
         if not self.routes or any(r not in range(7) for r in self.routes):
             raise ValueError(f"PixelConfig.routes must be town route indices in [0, 6], got {self.routes!r}")
