@@ -156,6 +156,9 @@ def _train_parser(sub) -> None:
     p.add_argument("--out", default=None, help="run directory (default runs/TASK_ALGO_seedS)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     _parallel(p, "collect")
+    p.add_argument("--logger", choices=("csv", "tensorboard", "wandb", "mlflow"), default=None,
+                   help="where the scalars also go, through torchrl's loggers, offline (default run.logger: csv, "
+                        "train.csv and eval.csv only)")
     p.add_argument("--device", default=None,
                    help="the learner's device: networks, loss and replay storage (cpu, cuda, cuda:1; "
                         "default run.device, cpu); the worlds stay on the CPU")
@@ -176,6 +179,8 @@ def _run_train(args) -> int:
         overrides["run.ray"] = "true"
     if args.device is not None:
         overrides["run.device"] = args.device
+    if args.logger is not None:
+        overrides["run.logger"] = args.logger
     out = Path(args.out or f"runs/{args.task}_{args.algo}_seed{args.seed}")
     command = "mjdrive " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
     result = train(args.task, args.algo, args.seed, out, overrides, command=command, resume=args.resume)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import torch
 
+from agents.learner.loggers import LOGGERS
 from agents.learner.networks import NETWORKS
 from agents.rules.avoidance import AvoidanceConfig
 from mjdrive.checks import check_range
@@ -114,6 +115,7 @@ class RunConfig:
     workers: int = 1                       # collector processes (torchrl's MultiAsyncCollector); 1: this process
     ray: bool = False                      # collect on Ray (torchrl's RayCollector), run.workers collectors
     device: str = "cpu"                    # the learner's: networks, loss, replay storage ("cuda", "cuda:1")
+    logger: str = "csv"                    # csv (train.csv, eval.csv only), tensorboard, wandb or mlflow, offline
 
     def validate(self) -> None:
         check_range("run.episodes", self.episodes, 1, 10**7, integer=True)
@@ -134,6 +136,8 @@ class RunConfig:
             raise ValueError(f"run.num_worlds ({self.num_worlds}) must be a multiple of run.workers "
                              f"({self.workers}): the workers share the worlds evenly")
         check_device("run.device", self.device)
+        if self.logger not in LOGGERS:
+            raise ValueError(f"run.logger must be one of {', '.join(LOGGERS)}, got {self.logger!r}")
 
 
 @dataclass(frozen=True)

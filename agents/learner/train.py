@@ -14,15 +14,13 @@ log, evaluate, save. The parts:
 * :class:`RunFiles`: the run directory's files.
 
 A run directory holds ``config.json`` (command, seed, config), ``train.csv``
-and ``eval.csv`` (and TensorBoard events when tensorboard is installed),
+and ``eval.csv`` (and, with ``run.logger``, a torchrl logger's files: :mod:`agents.learner.loggers`),
 ``policy.pt`` (the latest policy, small), ``best.pt`` (the policy of the best
 evaluation) and ``state.pt`` (everything needed to resume).
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import os
 import time
@@ -48,6 +46,7 @@ from agents.learner.dqn import (
     make_policy,
     make_target_updater,
 )
+from agents.learner.loggers import CSVLog, flush_logger, make_logger
 from agents.registry import record, train_config
 from agents.rules.avoidance import AvoidanceLayer
 from mjdrive.configs import flatten
@@ -273,47 +272,14 @@ def make_collector(run: Run, policy, frames: int):
     return MultiAsyncCollector(envs, policy, num_threads=settings.threads, **common)
 
 
-class _Log:
-    """Rows of scalars kept in memory, written out as CSV (atomically) with each checkpoint, so
-    the file always matches the state a resumed run starts from."""
-
-    def __init__(self, path: Path, rows: list[dict] | None = None):
-        self.path, self.rows = path, rows or []
-        self.tb = _tensorboard(path.parent)
-
-    def add(self, row: dict) -> None:
-        self.rows.append(row)
-        if self.tb is not None:
-            for k, v in row.items():
-                if k != "frames":
-                    self.tb.add_scalar(f"{self.path.stem}/{k}", v, row["frames"])
-
-    def write(self) -> None:
-        if not self.rows:
-            return
-        text = io.StringIO()
-        writer = csv.DictWriter(text, fieldnames=list(self.rows[0]))
-        writer.writeheader()
-        writer.writerows(self.rows)
-        write_text_atomically(self.path, text.getvalue())
-
-
-def _tensorboard(folder: Path):
-    try:
-        from torch.utils.tensorboard import SummaryWriter
-    except ImportError:
-        return None
-    return SummaryWriter(str(folder / "tensorboard"))
-
-
 class RunFiles:
     """The run directory: ``config.json``, the CSV logs, ``policy.pt`` and ``state.pt`` (and
     ``best.pt``, written by the evaluator)."""
 
-    def __init__(self, out: Path, state: dict | None):
-        self.out = out
-        self.train_log = _Log(out / "train.csv", state["train_rows"] if state else None)
-        self.eval_log = _Log(out / "eval.csv", state["eval_rows"] if state else None)
+    def __init__(self, out: Path, state: dict | None, logger=None):
+        self.out, self.logger = out, logger
+        self.train_log = CSVLog(out / "train.csv", state["train_rows"] if state else None, logger)
+        self.eval_log = CSVLog(out / "eval.csv", state["eval_rows"] if state else None, logger)
 
     def write_config(self, run: Run) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
@@ -326,6 +292,7 @@ class RunFiles:
         learner.policy_file(run, counters).save(self.out / "policy.pt")
         self.train_log.write()
         self.eval_log.write()
+        flush_logger(self.logger)
         save_state({"task": run.task, "algo": run.algo, "seed": run.seed, "overrides": run.overrides,
                     **learner.state_dict(), "torch_rng": torch.get_rng_state(), "counters": counters,
                     "train_rows": self.train_log.rows, "eval_rows": self.eval_log.rows}, self.out / "state.pt")
@@ -341,7 +308,7 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
     settings = run.config.run
     torch.set_num_threads(settings.threads)
     torch.manual_seed(seed)
-    files = RunFiles(out, state)
+    files = RunFiles(out, state, make_logger(settings.logger, out, f"{task}_{algo}_seed{seed}"))
     files.write_config(run)
 
     counters = {"frames": 0, "episodes": 0, "updates": 0, "seconds": 0.0}
@@ -388,8 +355,9 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
         # log, evaluate, save
         counters["seconds"] = time.perf_counter() - started
         if finished:
+            eps = float(learner.exploration.eps)  # NaN for softmax sampling (rays), which has none
             files.train_log.add({"frames": counters["frames"], "episodes": counters["episodes"],
-                                 "seconds": round(counters["seconds"], 1), "epsilon": float(learner.exploration.eps),
+                                 "seconds": round(counters["seconds"], 1), **({} if np.isnan(eps) else {"epsilon": eps}),
                                  "episode_return": float(np.mean(finished)), "mean_return_20": float(np.mean(recent)),
                                  "collision_rate_20": float(np.mean(recent_collisions)),
                                  "loss": float(np.mean(losses)) if losses else float("nan")})
@@ -409,5 +377,6 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
     if not last_eval or last_eval["frames"] != counters["frames"]:
         last_eval = evaluator(counters, policy_file)
     files.checkpoint(run, learner, counters)
+    flush_logger(files.logger, finished=True)
     evaluator.close()
     return TrainResult(out, counters["frames"], counters["episodes"], counters["seconds"], last_eval)
