@@ -121,3 +121,25 @@ def test_plot_writes_a_png_atomically(tmp_path):
     plot_braking(path, [stop, cruise], PERIOD, "braking test")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert [p.name for p in path.parent.iterdir()] == ["braking.png"]
+
+
+def test_tables_close_with_95_percent_intervals_of_success_and_mean_return():
+    from agents.evaluation.episodes import Episode, mean_interval, summarise, wilson_interval
+    from agents.evaluation.report import table
+    from mjdrive.tasks.base import COLLISION, STOPPED
+
+    assert wilson_interval(20, 20) == pytest.approx((0.8389, 1.0), abs=1e-4)   # never a point at 100 %
+    assert wilson_interval(0, 20) == pytest.approx((0.0, 0.1611), abs=1e-4)
+    low, high = wilson_interval(59, 60)
+    assert low < 59 / 60 < high
+    returns = np.array([10.0, 12.0, 9.0, 30.0, 11.0, 10.5, 9.5, 12.5])
+    low, high = mean_interval(returns)
+    assert low < returns.mean() < high < returns.max()
+    assert mean_interval(returns) == (low, high)                                  # the same table twice
+    episodes = [Episode(k, r, 10, STOPPED if k < 6 else COLLISION, {}) for k, r in enumerate(returns)]
+    summary = summarise(episodes, STOPPED)
+    assert summary.success_ci == wilson_interval(6, 8)
+    header, _, row = table([("policy", summary)], ("runs", "success", "mean_return")).splitlines()
+    assert header.endswith("| success 95 % CI | mean return 95 % CI |")
+    assert row.endswith(f"| {100 * summary.success_ci[0]:.0f}-{100 * summary.success_ci[1]:.0f} % "
+                        f"| {low:.1f} to {high:.1f} |")

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 from tensordict import TensorDictBase
+from torchrl.collectors import bootstrap_estimate
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
@@ -151,6 +152,8 @@ class Summary:
     median_peak_decel: float  # m/s^2
     max_peak_decel: float     # m/s^2
     median_peak_jerk: float   # m/s^3
+    success_ci: tuple[float, float] = (float("nan"), float("nan"))  # 95 % interval of the success rate (Wilson)
+    return_ci: tuple[float, float] = (float("nan"), float("nan"))   # 95 % interval of the mean return (bootstrap)
 
 
 def summarise(episodes: list[Episode], success_reason: int, interventions: int | None = None,
@@ -171,6 +174,8 @@ def summarise(episodes: list[Episode], success_reason: int, interventions: int |
         collisions=float(np.mean(reasons == COLLISION)),
         departures=float(np.mean(np.isin(reasons, (OFF_ROAD, LEFT_MAP)))),
         mean_return=float(returns.mean()), std_return=float(returns.std()),
+        success_ci=wilson_interval(int(np.sum(reasons == success_reason)), len(episodes)),
+        return_ci=mean_interval(returns),
         mean_length=float(lengths.mean()), std_length=float(lengths.std()),
         mean_abs_d=_mean_abs(episodes, "d"), mean_abs_phi=_mean_abs(episodes, "phi"),
         mean_duration=float(np.mean(durations)) if durations else float("nan"),
@@ -182,6 +187,25 @@ def summarise(episodes: list[Episode], success_reason: int, interventions: int |
         max_peak_decel=brakes.get("max_peak_decel_m_s2", float("nan")),
         median_peak_jerk=brakes.get("median_peak_jerk_m_s3", float("nan")),
     )
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a rate of ``successes`` in ``trials``: unlike a bootstrap,
+    it does not collapse to a point at 0 or 100 % (20 of 20 gives 84-100 %)."""
+    rate = successes / trials
+    centre = (rate + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * np.sqrt(rate * (1 - rate) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
+    return float(max(0.0, centre - half)), float(min(1.0, centre + half))
+
+
+def mean_interval(values: np.ndarray, resamples: int = 2000) -> tuple[float, float]:
+    """The 95 % percentile-bootstrap interval of the mean of ``values`` (torchrl's
+    ``bootstrap_estimate``), with a fixed generator so that a table prints the same twice."""
+    if len(values) < 2:
+        return float("nan"), float("nan")
+    summary = bootstrap_estimate(torch.as_tensor(np.asarray(values, dtype=np.float64)), statistic="mean",
+                                 num_resamples=resamples, generator=torch.Generator().manual_seed(0))
+    return float(summary["ci_low"]), float(summary["ci_high"])
 
 
 def _mean_abs(episodes: list[Episode], key: str) -> float:

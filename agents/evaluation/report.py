@@ -47,6 +47,18 @@ COLUMNS = {
 }
 
 
+# 95 % intervals, printed after the other columns where the table shows the measure they bound.
+INTERVALS = {"success": ("success 95 % CI", "success_ci", lambda low, high: f"{100 * low:.0f}-{100 * high:.0f} %"),
+             "mean_return": ("mean return 95 % CI", "return_ci", lambda low, high: f"{low:.1f} to {high:.1f}"),
+             "return_spread": ("mean return 95 % CI", "return_ci", lambda low, high: f"{low:.1f} to {high:.1f}")}
+
+
+def _interval(summary: Summary, column: str) -> str:
+    _, field, write = INTERVALS[column]
+    low, high = getattr(summary, field)
+    return "-" if np.isnan(low) else write(low, high)
+
+
 def cell(summary: Summary, column: str) -> str:
     """The text of ``column`` (a key of COLUMNS) for ``summary``."""
     if column == "return_spread":
@@ -59,14 +71,18 @@ def cell(summary: Summary, column: str) -> str:
 def table(rows: list[tuple[str, Summary]], columns: tuple[str, ...], first: str = "policy",
           extra: dict[str, dict[str, str]] | None = None) -> str:
     """One Markdown table of ``rows`` (label, summary) in ``columns`` (keys of COLUMNS); ``extra``
-    maps a label to further cells under headers of its own (e.g. the paper's figures)."""
+    maps a label to further cells under headers of its own (e.g. the paper's figures). The 95 %
+    intervals of the success rate and the mean return close the table where it shows them."""
     extra = extra or {}
     extra_headers = list(dict.fromkeys(h for cells in extra.values() for h in cells))
-    headers = [first, *(COLUMNS[c][0] for c in columns), *extra_headers]
+    bounded = list(dict.fromkeys(c for c in columns if c in INTERVALS and
+                                 (c != "return_spread" or "mean_return" not in columns)))
+    headers = [first, *(COLUMNS[c][0] for c in columns), *extra_headers, *(INTERVALS[c][0] for c in bounded)]
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     for label, summary in rows:
         cells = [label, *(cell(summary, c) for c in columns),
-                 *(extra.get(label, {}).get(h, "-") for h in extra_headers)]
+                 *(extra.get(label, {}).get(h, "-") for h in extra_headers),
+                 *(_interval(summary, c) for c in bounded)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
