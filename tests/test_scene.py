@@ -89,11 +89,27 @@ def test_drawn_road_is_where_the_lanes_are(compiled):
     assert agree.mean() > 0.995
 
 
+# What a scene file must give the same as the generator: every geom, body, joint, actuator, mesh,
+# material and camera. MuJoCo's XML writer changes its layout between releases (4.1 moved
+# mass="0" into default classes), so the files are compared as the models they load to.
+_MODEL_FIELDS = ("ngeom", "nbody", "njnt", "nu", "nmesh", "nmat", "ncam", "nsensor", "geom_type", "geom_size",
+                 "geom_pos", "geom_quat", "geom_contype", "geom_conaffinity", "geom_group", "geom_matid",
+                 "geom_rgba", "geom_friction", "geom_user", "body_pos", "body_quat", "body_mass", "body_inertia",
+                 "jnt_type", "jnt_range", "actuator_gainprm", "actuator_biasprm", "mesh_vertnum", "mesh_facenum",
+                 "mesh_vert", "mat_rgba", "cam_pos", "cam_fovy")
+
+
 @pytest.mark.parametrize("name", SCENES)
 def test_checked_in_scene_files_match_the_generator(name):
     path = SCENES_DIR / f"{name}.xml"
-    assert path.read_text() == scene_xml(name), f"{path} is stale: run python scripts/export_scenes.py"
     model = mujoco.MjModel.from_xml_path(str(path))
+    generated = mujoco.MjModel.from_xml_string(scene_xml(name))
+    for field in _MODEL_FIELDS:
+        ours, theirs = np.asarray(getattr(model, field)), np.asarray(getattr(generated, field))
+        assert ours.shape == theirs.shape and np.allclose(ours, theirs, atol=1e-6), (
+            f"{path} is stale ({field} differs): run python scripts/export_scenes.py")
+    names = [model.geom(i).name for i in range(model.ngeom)]
+    assert names == [generated.geom(i).name for i in range(generated.ngeom)]
     assert (geom_classes(model) == C.EGO).any()
 
 
