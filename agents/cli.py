@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from agents.evaluation.episodes import EVAL_SEED
+from agents.learner.loggers import LOGGERS
 from agents.registry import REGISTRY, record, trainable
 from mjdrive.roads.town import STRAIGHT_ROUTES
 from mjdrive.rollout import RolloutConfig, run_rollout
@@ -156,7 +157,7 @@ def _train_parser(sub) -> None:
     p.add_argument("--out", default=None, help="run directory (default runs/TASK_ALGO_seedS)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     _parallel(p, "collect")
-    p.add_argument("--logger", choices=("csv", "tensorboard", "wandb", "mlflow"), default=None,
+    p.add_argument("--logger", choices=LOGGERS, default=None,
                    help="where the scalars also go, through torchrl's loggers, offline (default run.logger: csv, "
                         "train.csv and eval.csv only)")
     p.add_argument("--device", default=None,

@@ -15,6 +15,13 @@ WORKER_ENV = {"OMP_NUM_THREADS": "1", "MUJOCO_GL": "egl", "LP_NUM_THREADS": "0"}
 """One torch thread, headless EGL and one render thread in every worker process."""
 
 
+def inherit_worker_env() -> None:
+    """Set :data:`WORKER_ENV` in this process's environment (where the user has not), so that the
+    worker processes it starts inherit it."""
+    for name, value in WORKER_ENV.items():
+        os.environ.setdefault(name, value)
+
+
 def use_ray(asked: bool) -> bool:
     """Whether to run on Ray: asked for, or a cluster named in ``RAY_ADDRESS``."""
     return asked or bool(os.environ.get("RAY_ADDRESS"))

@@ -17,7 +17,6 @@ episodes. The results come back in plan order, with one progress bar over all of
 
 from __future__ import annotations
 
-import os
 import uuid
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
@@ -25,11 +24,12 @@ from multiprocessing import get_context
 
 from tqdm import tqdm
 
-from agents.cluster import WORKER_ENV, import_ray, ray_init_options, use_ray
+from agents.cluster import import_ray, inherit_worker_env, ray_init_options, use_ray
 from agents.evaluation.episodes import Episode, run_episodes
 from agents.learner.policies import GuidePolicy, Policy
 from agents.rules.avoidance import AvoidanceConfig, AvoidanceLayer
 from mjdrive.envs import make_env
+
 
 @dataclass(frozen=True)
 class EpisodeJob:
@@ -102,8 +102,7 @@ class EpisodeRunner:
 
     def _run_in_workers(self, job, seeds, progress, desc) -> list[Episode]:
         if self._pool is None:
-            for name, value in WORKER_ENV.items():  # the workers inherit these
-                os.environ.setdefault(name, value)
+            inherit_worker_env()
             self._pool = ProcessPoolExecutor(self.workers, mp_context=get_context("spawn"))
         futures = [self._pool.submit(run_one_episode, job, k, seed) for k, seed in enumerate(seeds)]
         return _gather((future.result() for future in as_completed(futures)), len(seeds), progress, desc)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import torch
 
-from agents.learner.loggers import LOGGERS
+from agents.learner.loggers import check_logger
 from agents.learner.networks import NETWORKS
 from agents.rules.avoidance import AvoidanceConfig
 from mjdrive.checks import check_range
@@ -136,8 +136,7 @@ class RunConfig:
             raise ValueError(f"run.num_worlds ({self.num_worlds}) must be a multiple of run.workers "
                              f"({self.workers}): the workers share the worlds evenly")
         check_device("run.device", self.device)
-        if self.logger not in LOGGERS:
-            raise ValueError(f"run.logger must be one of {', '.join(LOGGERS)}, got {self.logger!r}")
+        check_logger(self.logger)
 
 
 @dataclass(frozen=True)

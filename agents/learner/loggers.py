@@ -30,11 +30,15 @@ LOGGERS = ("csv", "tensorboard", "wandb", "mlflow")
 _PACKAGES = {"tensorboard": "tensorboard", "wandb": "wandb", "mlflow": "mlflow"}
 
 
+def check_logger(kind: str) -> None:
+    if kind not in LOGGERS:
+        raise ValueError(f"run.logger must be one of {', '.join(LOGGERS)}, got {kind!r}")
+
+
 def make_logger(kind: str, out: Path, experiment: str):
     """torchrl's logger of ``kind`` writing under the run directory ``out`` (offline), or None
     for ``csv`` (the CSV record is the CSV log)."""
-    if kind not in LOGGERS:
-        raise ValueError(f"run.logger must be one of {', '.join(LOGGERS)}, got {kind!r}")
+    check_logger(kind)
     if kind == "csv":
         return None
     from torchrl.record.loggers import get_logger

@@ -22,7 +22,6 @@ evaluation) and ``state.pt`` (everything needed to resume).
 from __future__ import annotations
 
 import json
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,7 +32,7 @@ from torchrl.collectors import Collector, MultiAsyncCollector
 from torchrl.data import Categorical
 from torchrl.envs import Compose, RewardScaling, RewardSum, TransformedEnv
 
-from agents.cluster import WORKER_ENV, import_ray, ray_init_options, use_ray
+from agents.cluster import import_ray, inherit_worker_env, ray_init_options, use_ray
 from agents.evaluation.episodes import episode_seeds, run_episodes, summarise
 from agents.learner.checkpoints import PolicyFile, load_state, save_state
 from agents.learner.config import ALGORITHMS
@@ -267,8 +266,7 @@ def make_collector(run: Run, policy, frames: int):
         return collector
     if workers == 1:
         return Collector(envs[0](), policy, **common)
-    for name, value in WORKER_ENV.items():  # the worker processes inherit these
-        os.environ.setdefault(name, value)
+    inherit_worker_env()
     return MultiAsyncCollector(envs, policy, num_threads=settings.threads, **common)
 
 
