@@ -30,8 +30,9 @@ from mjdrive.roads.town import STRAIGHT_ROUTES
 from mjdrive.rollout import Filmer, RolloutConfig
 from mjdrive.tasks import META_ACTIONS, RAY_ACTIONS, TABLE_I
 from mjdrive.tasks.base import REASONS, RUNNING
+from mjdrive.tasks.pixels import COMMAND_KEY, COMMANDS, IMAGE_INPUTS
 from mjdrive.video import VideoWriter
-from mjdrive.visualize import image_panel, rays_panel
+from mjdrive.visualize import camera_input_panel, rays_panel
 
 
 def film(record, config: RolloutConfig, policy: Policy, progress: bool = True) -> dict:
@@ -164,7 +165,7 @@ def meta_action_overlay(td, task, side: int):
     action = int(td.get("action")[0])
     overruled = "avoidance_intervened" in td.keys() and bool(td.get("avoidance_intervened")[0])
     head = f"{_head(task)}  target {3.6 * task.driver.target_speed:3.0f} km/h  lane {int(task.ego.lane[0])}"
-    chosen = f"action: {META_ACTIONS[action]}" + ("  (avoidance layer: slower)" if overruled else "")
+    chosen = f"action: {META_ACTIONS[action]}" + ("  (carried out by the avoidance layer, overruling the policy)" if overruled else "")
     if "action_value" not in td.keys():
         return "\n".join([head, chosen, "random policy"]), None
     q = td.get("action_value")[0].tolist()
@@ -173,10 +174,12 @@ def meta_action_overlay(td, task, side: int):
 
 
 def pixels_overlay(td, task, side: int):
-    """The steering bin and the Q-values, beside the network's grayscale input."""
+    """The steering bin and the Q-values, beside the network's camera input (its newest frame)."""
     action = int(td.get("action")[0])
     chosen = f"steer {task.steers[action]:+.3f} (bin {action} of {task.num_actions})"
-    panel = image_panel(td.get("pixels")[0, 0].numpy(), side)
+    panel = camera_input_panel(td.get("pixels")[0].numpy(), IMAGE_INPUTS[task.config.image], side)
+    if task.config.command:
+        chosen += f"\ncommand: {COMMANDS[int(td.get(COMMAND_KEY)[0].argmax())].replace('_', ' ')}"
     return "\n".join([_head(task), chosen, _q_values(td)]), panel
 
 

@@ -73,7 +73,8 @@ _SENSOR_COLUMNS = ("runs", "success", "collisions", "departures", "mean_abs_d", 
 
 
 def _corner_start(config):
-    """The ray task is evaluated from its corner (training starts anywhere on the streets)."""
+    """The ray task is evaluated from its corner (training starts anywhere on the streets);
+    ``task.start=far_corner`` on the command line evaluates the other direction."""
     return replace(config, start="corner")
 
 
@@ -102,7 +103,7 @@ REGISTRY: dict[str, TaskRecord] = {record.name: record for record in (
                film_overlay=meta_action_overlay, film_scene="highway",
                summary="seed 004's policy without and with its collision-avoidance layer, same episodes"),
     TaskRecord("pixels", PixelTrainConfig, COMPLETED, _SENSOR_COLUMNS, EpisodesEvaluation(baseline=True, latency=True),
-               POLICY_DIR / "pixels_ddqn_seed0.pt", film_task=pixels_film_task, film_overlay=pixels_overlay,
+               POLICY_DIR / "pixels_masks64_ddqn_seed0.pt", film_task=pixels_film_task, film_overlay=pixels_overlay,
                routes=True, summary="seed 003's camera policy beside uniform-random steering on the same episodes"),
     TaskRecord("rays", RayTrainConfig, COMPLETED, tuple(c for c in _SENSOR_COLUMNS if c != "mean_abs_d"),
                EpisodesEvaluation(baseline=True), POLICY_DIR / "rays_dqn_seed0.pt",

@@ -94,6 +94,27 @@ def image_panel(gray: np.ndarray, side: int, title: str = "network input") -> np
     return label(_fit(np.repeat(gray[..., None], 3, axis=-1), side), title)
 
 
+_MASK_COLOURS = {"road": SemanticClass.ROAD, "lane_marking": SemanticClass.LANE_MARKING,
+                 "obstacle": SemanticClass.VEHICLE}
+
+
+def camera_input_panel(image: np.ndarray, channels: tuple[str, ...], side: int) -> np.ndarray:
+    """The newest frame of a pixel policy's input (C x stack, h, w) uint8 as a (side, side, 3) panel:
+    a grayscale frame as it is; masks drawn in their classes' colours over the depth channel
+    (where there is one) in gray. ``channels`` names one frame's channels, in order."""
+    frame = image[-len(channels):]
+    if channels == ("gray",):
+        return image_panel(frame[0], side)
+    named = dict(zip(channels, frame))
+    base = named.get("depth", np.zeros_like(frame[0])) // 3
+    rgb = np.repeat(base[..., None], 3, axis=-1)
+    colours = color_table()
+    for name, cls in _MASK_COLOURS.items():
+        if name in named:
+            rgb[named[name] > 127] = colours[cls]
+    return label(_fit(rgb, side), "network input (newest frame)")
+
+
 def rays_panel(ranges: np.ndarray, angles, max_range: float, bearing: float, distance: float,
                side: int) -> np.ndarray:
     """A top-down sketch (side, side, 3) of what the ray policy reads: the car at the bottom

@@ -1,10 +1,13 @@
-"""Seed 003's Q-network against mjdrive's lighter default: gradient steps per second and greedy
-latency per frame, on one CPU thread and on each other device asked for, measured in the same run.
+"""The pixel Q-networks per camera input: gradient steps per second and greedy latency per
+frame, on one CPU thread and on each other device asked for, measured in the same run.
 
+Each row is a network over one camera input: seed 003's (128 x 128 grayscale) and the
+smaller ones the pixel task offers (``task.image_size``, ``task.image``, ``task.frame_stack``).
 A gradient step is what the trainer does per update: the online network on a batch of 32
 frames, the target network on the next frames, backward, Adam. Latency is one greedy forward
-pass on one frame. The ratio is against seed 003's network on the CPU in the same run. On a
-GPU machine, ``--devices cpu cuda`` gives the learner's speed-up from ``--device cuda``. Rerun with:
+pass on one frame. The ratio is against seed 003's network at its own input on the CPU in
+the same run. On a GPU machine, ``--devices cpu cuda`` gives the learner's speed-up from
+``--device cuda``. Rerun with:
 
     python scripts/bench_pixel_networks.py [--steps 30] [--frames 200] [--devices cpu cuda]
 """
@@ -28,9 +31,20 @@ def _synchronise(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
-def gradient_steps_per_second(network: torch.nn.Module, steps: int, device: torch.device, batch: int = 32) -> float:
+# (network, camera input as PixelConfig fields): seed 003's row first, the ratios' base.
+ROWS = (
+    ("cnn_seed003", {}),
+    ("cnn", {}),
+    ("cnn_seed003", {"image_size": 64}),
+    ("cnn_seed003", {"image_size": 64, "image": "masks", "frame_stack": 2}),
+    ("cnn_seed003", {"image_size": 64, "image": "masks_depth", "frame_stack": 2}),
+)
+
+
+def gradient_steps_per_second(network: torch.nn.Module, image_shape: tuple[int, ...], steps: int,
+                              device: torch.device, batch: int = 32) -> float:
     optimiser = torch.optim.Adam(network.parameters(), lr=1e-3)
-    images = torch.randint(0, 256, (batch, 1, 128, 128), dtype=torch.uint8, device=device)
+    images = torch.randint(0, 256, (batch, *image_shape), dtype=torch.uint8, device=device)
     speeds = 10 * torch.rand(batch, 1, device=device)
     network.train()
     times = []
@@ -48,9 +62,9 @@ def gradient_steps_per_second(network: torch.nn.Module, steps: int, device: torc
     return 1.0 / float(np.median(times[3:]))
 
 
-def latency_ms(network: torch.nn.Module, frames: int, device: torch.device) -> float:
+def latency_ms(network: torch.nn.Module, image_shape: tuple[int, ...], frames: int, device: torch.device) -> float:
     network.eval()
-    image = torch.randint(0, 256, (1, 1, 128, 128), dtype=torch.uint8, device=device)
+    image = torch.randint(0, 256, (1, *image_shape), dtype=torch.uint8, device=device)
     speed = torch.full((1, 1), 8.0, device=device)
     times = []
     with torch.no_grad():
@@ -72,21 +86,24 @@ def main() -> None:
         parser.error("--devices must include cpu: the ratios are against it")
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    specs = PixelTask.policy_specs(PixelConfig())
-    inputs = [specs[OBSERVATION_KEY], specs[SPEED_KEY]]
     rows = {}
     for device_name in args.devices:
         device = torch.device(device_name)
-        for name in ("cnn_seed003", "cnn"):
-            network = build_q_network(name, inputs, 13, (256, 32)).to(device)
-            rows[(name, device_name)] = (sum(p.numel() for p in network.parameters()),
-                                         gradient_steps_per_second(network, args.steps, device),
-                                         latency_ms(network, args.frames, device))
-    base = rows[("cnn_seed003", "cpu")]
-    print("| network | device | parameters | gradient steps / s (batch 32) | ratio | greedy latency per frame (ms) |")
-    print("|---|---|---|---|---|---|")
-    for (name, device_name), (parameters, rate, latency) in rows.items():
-        print(f"| `{name}` | {device_name} | {parameters / 1e6:.2f}M | {rate:.1f} | {rate / base[1]:.2f} | {latency:.2f} |")
+        for name, camera in ROWS:
+            specs = PixelTask.policy_specs(PixelConfig(**camera))
+            shape = tuple(specs[OBSERVATION_KEY].shape)
+            network = build_q_network(name, [specs[OBSERVATION_KEY], specs[SPEED_KEY]], 13, (256, 32)).to(device)
+            label = ", ".join(f"{k}={v}" for k, v in camera.items()) or "seed 003: gray, 128"
+            rows[(name, label, device_name)] = (shape, sum(p.numel() for p in network.parameters()),
+                                                gradient_steps_per_second(network, shape, args.steps, device),
+                                                latency_ms(network, shape, args.frames, device))
+    base = rows[next(iter(rows))][2]
+    print("| network | camera input | image (C, H, W) | device | parameters | gradient steps / s (batch 32) "
+          "| ratio | greedy latency per frame (ms) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for (name, label, device_name), (shape, parameters, rate, latency) in rows.items():
+        print(f"| `{name}` | {label} | {shape} | {device_name} | {parameters / 1e6:.2f}M | {rate:.1f} "
+              f"| {rate / base:.2f} | {latency:.2f} |")
     print(f"Rerun: python scripts/bench_pixel_networks.py --steps {args.steps} --frames {args.frames} "
           f"--devices {' '.join(args.devices)}")
 

@@ -5,8 +5,10 @@ layer on (seed 004's setting, the default) and off (``avoidance.enabled=false``;
 the training config's ``safety`` part is now named ``avoidance``, so this override
 was ``safety.enabled=false`` before), skipping runs already finished; then
 evaluates each trained policy and the uniform-random policy without and with the
-layer on the same episodes (``mjdrive eval multilane``'s comparison, seed 2024),
-and plots the collision rate over training of both runs. Rerun with:
+layer on the same episodes (``mjdrive eval multilane``'s comparison, seed 2024, the layer's
+interventions counted in all and by kind: "slower" for a car too close ahead, "kept lane" for an
+unsafe lane change refused or abandoned), and plots the collision rate over training of both runs.
+Rerun with:
 
     python scripts/multilane_safety.py [--seed 0] [--episodes 50] [--out docs/images/results]
 """

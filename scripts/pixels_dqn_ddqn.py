@@ -1,15 +1,18 @@
-"""Seed 003's comparison: DQN against Double DQN steering from camera frames, over training seeds.
+"""Seed 003's comparison: DQN against Double DQN steering from camera frames, over training seeds,
+for each named configuration (which camera input, which levers) asked for.
 
-For each algorithm and seed this trains a pixel policy with the project's own
-command (``mjdrive train pixels --algo A --seed S``: seed 003's values, 150
-episodes; skipped when the run directory already holds a finished run), then
-evaluates its final policy greedily on the same ``--episodes`` episodes (as
-``mjdrive eval pixels`` does: one world, so every policy meets the same starts and
-traffic) and prints collision rate, lane departures, mean lane deviation,
-episode length and return as mean ± spread over seeds, the training time of
-each run, and the greedy inference latency per frame on one thread. Rerun with:
+For each configuration, algorithm and seed this trains a pixel policy with the
+project's own command (``mjdrive train pixels --algo A --seed S`` with the
+configuration's overrides, :data:`CONFIGS`; skipped when the run directory
+already holds a finished run), then evaluates its final policy greedily on the
+same ``--episodes`` episodes drawn from ``--eval-seed`` (as ``mjdrive eval pixels``
+does: one world, so every policy meets the same starts and traffic) and prints
+success, collisions, lane departures, mean lane deviation, episode length and
+return as mean ± spread over seeds, the training time of each run, and the
+greedy inference latency per frame on one thread. Rerun with:
 
-    python scripts/pixels_dqn_ddqn.py [--seeds 0 1 2] [--episodes 20] [--jobs 2] [--policy last|best]
+    python scripts/pixels_dqn_ddqn.py [--configs seed003] [--algos dqn ddqn] [--seeds 0 1 2]
+        [--episodes 20] [--eval-seed 2024] [--jobs 2] [--policy last|best]
 
 Training and evaluation run in ``--jobs`` processes at once (one core each).
 """
@@ -31,23 +34,26 @@ from agents.evaluation.episodes import EVAL_SEED, Summary, episode_seeds, run_ep
 from agents.evaluation.latency import pixel_latency
 from agents.evaluation.report import plot_collision_rate, table
 from agents.learner.checkpoints import load_policy_file
+from agents.learner.config import PIXEL_CONFIGS
 from agents.learner.experiments import train_run
 from agents.learner.policies import Policy
 from agents.registry import record, train_config
+from mjdrive.configs import parse_overrides
 from mjdrive.envs import make_env
 from mjdrive.files import write_text_atomically
 
 RUNS = Path("runs")
+CONFIGS = PIXEL_CONFIGS  # the named configurations: mjdrive train pixels overrides
 MEASURES = (("collisions", 100, " %"), ("departures", 100, " %"), ("success", 100, " %"),
             ("mean_abs_d", 1, " m"), ("mean_length", 1, ""), ("mean_return", 1, ""))
 
 
-def run_dir(algo: str, seed: int) -> Path:
-    return RUNS / f"pixels_{algo}_seed{seed}"
+def run_dir(config: str, algo: str, seed: int) -> Path:
+    return RUNS / (f"pixels_{algo}_seed{seed}" if config == "seed003" else f"pixels_{config}_{algo}_seed{seed}")
 
 
-def train(algo: str, seed: int) -> None:
-    train_run("pixels", algo, seed, run_dir(algo, seed))
+def train(config: str, algo: str, seed: int) -> None:
+    train_run("pixels", algo, seed, run_dir(config, algo, seed), list(CONFIGS[config]))
 
 
 def load(path: Path) -> Policy:
@@ -57,87 +63,101 @@ def load(path: Path) -> Policy:
     return policy
 
 
-def episodes_of(policy: Policy, episodes: int) -> list:
-    """``episodes`` greedy episodes of ``policy`` in one world from ``EVAL_SEED`` (as ``mjdrive eval
+def episodes_of(policy: Policy, episodes: int, eval_seed: int) -> list:
+    """``episodes`` greedy episodes of ``policy`` in one world from ``eval_seed`` (as ``mjdrive eval
     pixels``: every policy meets the same starts and traffic)."""
-    env = make_env("pixels", policy.config, 1, EVAL_SEED)
+    env = make_env("pixels", policy.config, 1, eval_seed)
     try:
-        return run_episodes(env, policy.actor_for(env), episode_seeds(EVAL_SEED, episodes), desc=policy.label)
+        return run_episodes(env, policy.actor_for(env), episode_seeds(eval_seed, episodes), desc=policy.label)
     finally:
         env.close()
 
 
-def evaluate(algo: str, seed: int, episodes: int, which: str = "last") -> dict:
+def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int, which: str = "last") -> dict:
     """The summary (a dict of :class:`Summary` fields) of the run's final policy (``which='last'``:
     policy.pt) or of its best evaluation during training (``'best'``: best.pt) over ``episodes``
-    episodes; cached in the run directory."""
+    episodes from ``eval_seed``; cached in the run directory."""
     name = {"last": "policy", "best": "best"}[which]
-    cache = run_dir(algo, seed) / (f"summary_{episodes}.json" if which == "last" else f"summary_best_{episodes}.json")
+    seed_part = "" if eval_seed == EVAL_SEED else f"_eval{eval_seed}"
+    cache = run_dir(config, algo, seed) / (f"summary{'' if which == 'last' else '_best'}_{episodes}{seed_part}.json")
     if cache.exists():
         return json.loads(cache.read_text())
-    policy = load(run_dir(algo, seed) / f"{name}.pt")
-    summary = asdict(summarise(episodes_of(policy, episodes), record("pixels").success))
+    policy = load(run_dir(config, algo, seed) / f"{name}.pt")
+    summary = asdict(summarise(episodes_of(policy, episodes, eval_seed), record("pixels").success))
     write_text_atomically(cache, json.dumps(summary))
     return summary
 
 
-def random_row(episodes: int) -> tuple[str, Summary]:
-    config = record("pixels").evaluation_task(train_config("pixels").task)
-    policy = Policy.uniform_random("pixels", config)
-    return policy.label, summarise(episodes_of(policy, episodes), record("pixels").success)
+def random_row(config: str, episodes: int, eval_seed: int) -> tuple[str, Summary]:
+    """Uniform-random steering in ``config``'s task (its decision rate) on the same episodes."""
+    task = record("pixels").evaluation_task(train_config("pixels", parse_overrides(CONFIGS[config])).task)
+    policy = Policy.uniform_random("pixels", task)
+    label = f"uniform random ({config}'s decisions)"
+    return label, summarise(episodes_of(policy, episodes, eval_seed), record("pixels").success)
 
 
-def training_seconds(algo: str, seed: int) -> float:
-    with open(run_dir(algo, seed) / "train.csv") as f:
+def training_seconds(config: str, algo: str, seed: int) -> float:
+    with open(run_dir(config, algo, seed) / "train.csv") as f:
         return float(list(csv.DictReader(f))[-1]["seconds"])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--configs", nargs="+", choices=sorted(CONFIGS), default=["seed003"])
+    parser.add_argument("--algos", nargs="+", choices=("dqn", "ddqn"), default=["dqn", "ddqn"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--eval-seed", type=int, default=EVAL_SEED,
+                        help="the seed the evaluation episodes are drawn from (default %(default)s)")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--policy", choices=("last", "best"), default="last",
                         help="each run's final policy, or the one of its best evaluation in training")
     parser.add_argument("--plots", default="docs/images/results", help="folder for the PNG plots")
     args = parser.parse_args()
     RUNS.mkdir(exist_ok=True)
-    jobs = [(a, s) for s in args.seeds for a in ("ddqn", "dqn")]
+    jobs = [(c, a, s) for c in args.configs for s in args.seeds for a in args.algos]
     with ThreadPoolExecutor(args.jobs) as pool:  # each job is a training process
         list(pool.map(lambda job: train(*job), jobs))
     # Evaluations run in worker processes: in threads they would share one interpreter lock.
     with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        scores = dict(zip(jobs, pool.map(evaluate, *zip(*jobs), [args.episodes] * len(jobs),
-                                         [args.policy] * len(jobs))))
-        baseline = pool.submit(random_row, args.episodes).result()
-    print(f"{args.policy} policies; {args.episodes} evaluation episodes per policy, the same for all; "
-          f"mean ± spread over {len(args.seeds)} seeds")
-    print("| algorithm | " + " | ".join(name.replace("_", " ") for name, _, _ in MEASURES) + " |")
-    print("|---|" + "---|" * len(MEASURES))
-    for algo in ("dqn", "ddqn"):
-        cells = []
-        for name, scale, unit in MEASURES:
-            values = np.array([scores[(algo, s)][name] for s in args.seeds]) * scale
-            cells.append(f"{values.mean():.2f} ± {values.std():.2f}{unit}" if unit == " m"
-                         else f"{values.mean():.1f} ± {values.std():.1f}{unit}")
-        print(f"| {algo} | " + " | ".join(cells) + " |")
-    print("\nper run, and the uniform-random baseline on the same episodes")
-    rows = [(f"{algo} seed {seed}", Summary(**scores[(algo, seed)])) for algo, seed in jobs] + [baseline]
-    print(table(rows, record("pixels").columns))
+        count = len(jobs)
+        scores = dict(zip(jobs, pool.map(evaluate, *zip(*jobs), [args.episodes] * count,
+                                         [args.eval_seed] * count, [args.policy] * count)))
+        baselines = list(pool.map(random_row, args.configs, [args.episodes] * len(args.configs),
+                                  [args.eval_seed] * len(args.configs)))
+    print(f"{args.policy} policies; {args.episodes} evaluation episodes per policy from seed {args.eval_seed}, "
+          f"the same for all; mean ± spread over {len(args.seeds)} seeds")
+    print("| configuration | algorithm | " + " | ".join(name.replace("_", " ") for name, _, _ in MEASURES) + " |")
+    print("|---|---|" + "---|" * len(MEASURES))
+    for config in args.configs:
+        for algo in args.algos:
+            cells = []
+            for name, scale, unit in MEASURES:
+                values = np.array([scores[(config, algo, s)][name] for s in args.seeds]) * scale
+                cells.append(f"{values.mean():.2f} ± {values.std():.2f}{unit}" if unit == " m"
+                             else f"{values.mean():.1f} ± {values.std():.1f}{unit}")
+            print(f"| {config} | {algo} | " + " | ".join(cells) + " |")
+    print("\nper run, and uniform-random steering on the same episodes")
+    rows = [(f"{config} {algo} seed {seed}", Summary(**scores[(config, algo, seed)])) for config, algo, seed in jobs]
+    print(table(rows + baselines, record("pixels").columns))
     print("\n| run | command | frames | episodes | training time (s) |")
     print("|---|---|---|---|---|")
-    for algo, seed in jobs:
-        policy = load_policy_file(run_dir(algo, seed) / "policy.pt")
-        print(f"| {algo} seed {seed} | `{policy.command}` | {policy.frames} | {policy.episodes} | "
-              f"{training_seconds(algo, seed):.0f} |")
-    latency = pixel_latency(load(run_dir("ddqn", args.seeds[0]) / "policy.pt"))
-    print(f"\ngreedy inference per frame, one thread: {latency.total_ms:.2f} ms (render and grayscale "
-          f"{latency.render_ms:.2f} ms, network {latency.network_ms:.2f} ms; seed 003's budget 50 ms)")
+    for job in jobs:
+        policy = load_policy_file(run_dir(*job) / "policy.pt")
+        print(f"| {' '.join(map(str, job))} | `{policy.command}` | {policy.frames} | {policy.episodes} | "
+              f"{training_seconds(*job):.0f} |")
+    first = jobs[0]
+    latency = pixel_latency(load(run_dir(*first) / "policy.pt"))
+    print(f"\ngreedy inference per frame ({' '.join(map(str, first))}), one thread: {latency.total_ms:.2f} ms "
+          f"(camera image {latency.render_ms:.2f} ms, network {latency.network_ms:.2f} ms; seed 003's budget 50 ms)")
     plots = Path(args.plots)
-    plot_collision_rate(plots / "pixels_training.png",
-                        {f"{a} seed {s}": run_dir(a, s) / "train.csv" for a, s in jobs},
+    name = "pixels_training.png" if args.configs == ["seed003"] else f"pixels_training_{'_'.join(args.configs)}.png"
+    plot_collision_rate(plots / name, {" ".join(map(str, job)): run_dir(*job) / "train.csv" for job in jobs},
                         "pixels: collision rate over training (last 20 episodes)")
-    print(f"plot         {plots / 'pixels_training.png'}")
+    print(f"plot         {plots / name}")
+    print(f"rerun        python scripts/pixels_dqn_ddqn.py --configs {' '.join(args.configs)} --algos "
+          f"{' '.join(args.algos)} --seeds {' '.join(map(str, args.seeds))} --episodes {args.episodes} "
+          f"--eval-seed {args.eval_seed} --policy {args.policy}")
 
 
 if __name__ == "__main__":

@@ -10,11 +10,12 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 import mjdrive  # noqa: F401
 from agents.learner.checkpoints import CheckpointError, PolicyFile
+from agents.learner.config import PIXEL_CONFIGS
 from agents.learner.dqn import SoftmaxSampling, make_actor, make_buffer
-from agents.learner.networks import build_q_network
+from agents.learner.networks import RandomShift, build_q_network
 from agents.learner.policies import actor_from_policy, load_actor
 from agents.registry import train_config
-from mjdrive.configs import flatten
+from mjdrive.configs import flatten, parse_overrides
 from mjdrive.envs import make_env
 from mjdrive.tasks import PixelConfig, PixelTask
 from mjdrive.tasks.pixels import OBSERVATION_KEY as PIXELS
@@ -50,6 +51,20 @@ def test_the_pixel_networks_have_seed_003s_layers(network, parameters):
     assert [m.out_features for m in linears] == [256, 32, 13]
     assert sum(p.numel() for p in q.parameters()) == parameters
     assert q.eval()(frames()[PIXELS], frames()[SPEED_KEY]).shape == (8, 13)
+
+
+def test_random_shift_moves_each_replayed_image_by_whole_pixels_and_acting_sees_it_unshifted():
+    images = torch.arange(2 * 16 * 16, dtype=torch.float32).reshape(2, 1, 16, 16)
+    shift = RandomShift(2)
+    assert torch.equal(shift.eval()(images), images)
+    torch.manual_seed(3)
+    shifted = shift.train()(images)
+    padded = torch.nn.functional.pad(images, (2, 2, 2, 2), mode="replicate")
+    for i in range(2):  # each image is one of the 25 crops of its padded self, not all the identity
+        crops = [(dy, dx) for dy in range(5) for dx in range(5)
+                 if torch.equal(shifted[i], padded[i, :, dy:dy + 16, dx:dx + 16])]
+        assert len(crops) == 1
+    assert not torch.equal(shifted, images)
 
 
 def test_pixel_checkpoint_round_trip_gives_identical_actions(tmp_path):
@@ -115,22 +130,27 @@ def test_the_ray_actor_has_seed_001s_30_unit_layer():
         env.close()
 
 
-@pytest.mark.parametrize("task, algo", [("pixels", "ddqn"), ("rays", "dqn")])
-def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo):
+@pytest.mark.parametrize("task, algo, name, overrides", [
+    ("pixels", "ddqn", "pixels_masks64_ddqn_seed0.pt", PIXEL_CONFIGS["masks64"]),  # issue 15's configuration
+    ("rays", "dqn", "rays_dqn_seed0.pt", ()),
+])
+def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo, name, overrides):
     from agents.learner.policies import task_config_of
     from agents.registry import record
 
     path = record(task).shipped
-    assert path.name == f"{task}_{algo}_seed0.pt"
+    assert path.name == name
     actor, policy = load_actor(path, task)
     assert (policy.task, policy.algo, policy.seed) == (task, algo, 0)  # as the file is named
     assert policy.command.startswith(f"mjdrive train {task} --algo {algo} --seed 0")
-    config = train_config(task)
-    assert flatten(task_config_of(policy)) == flatten(config.task)  # today's task made it
+    config = train_config(task, parse_overrides(list(overrides)))
+    assert flatten(task_config_of(policy)) == flatten(config.task)  # today's task with the named overrides made it
     assert policy.config["dqn.network"] == config.dqn.network and policy.hidden == list(config.dqn.hidden)
     assert path.stat().st_size < 3_000_000
     if task == "pixels":
-        td = actor(frames(4))
+        shape = PixelTask.policy_specs(config.task)[PIXELS].shape
+        images = torch.randint(0, 256, (4, *shape), dtype=torch.uint8)
+        td = actor(TensorDict({PIXELS: images, SPEED_KEY: 10 * torch.rand(4, 1)}, [4]))
     else:
         td = actor(TensorDict({policy.observation_key: torch.rand(4, 5) * 20}, [4]))
     assert td["action"].max() < policy.num_actions

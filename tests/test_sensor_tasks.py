@@ -8,10 +8,19 @@ import torch
 
 from mjdrive.envs import make_env
 from mjdrive.roads.town import STRAIGHT_ROUTES
+from mjdrive.semantics import SemanticClass
 from mjdrive.tasks import PixelConfig, RayConfig, make_task
 from mjdrive.tasks.base import COLLISION, COMPLETED, OFF_ROAD
+from mjdrive.tasks.pixels import (
+    COMMAND_KEY,
+    COMMANDS,
+    GO_STRAIGHT,
+    SPEED_KEY,
+    TURN_LEFT,
+    junction_commands,
+    steering_values,
+)
 from mjdrive.tasks.pixels import OBSERVATION_KEY as PIXELS
-from mjdrive.tasks.pixels import SPEED_KEY, steering_values
 from mjdrive.tasks.rays import KEEP, LEFT, RIGHT
 from mjdrive.tasks.rays import OBSERVATION_KEY as RAYS
 
@@ -91,6 +100,83 @@ def test_pixel_reward_pays_for_the_lane_centre_and_ends_on_departure(pixel_task)
         if result.terminated:
             break
     assert result.info["reason"] in (OFF_ROAD, COLLISION) and result.reward < -50
+
+
+def test_mask_channels_are_the_segmentation_cameras_classes_and_frames_stack_oldest_first():
+    task = make_task("pixels", PixelConfig(traffic=0, random_start=False, image_size=64, image="masks_depth",
+                                           frame_stack=2))
+    try:
+        first = task.reset(0, route=STRAIGHT_ROUTES[0])[PIXELS]
+        assert first.shape == (8, 64, 64) and first.dtype == np.uint8
+        assert np.array_equal(first[:4], first[4:])  # the episode's first frame stands in for the one before
+        for _ in range(20):
+            result = task.step(6)
+        image = result.observations[PIXELS]
+        frame = task.rig.render()  # the same state, rendered again
+        road, marking, _, depth = image[4:]
+        assert np.array_equal(road > 0, frame.classes == SemanticClass.ROAD)
+        assert np.array_equal(marking > 0, frame.classes == SemanticClass.LANE_MARKING)
+        assert road.mean() > 20 and marking.any()  # a street ahead, its markings in sight
+        assert set(np.unique(road)) <= {0, 255}
+        # Depth: bright near the camera, dark at the sky (beyond depth_range).
+        assert depth[frame.classes == SemanticClass.NONE].max() == 0
+        assert depth[-1].mean() > 200
+        # The older frame is the previous decision's newest: the stack moves on by one frame a decision.
+        assert not np.array_equal(image[:4], image[4:])
+        assert np.array_equal(task.step(6).observations[PIXELS][:4], image[4:])
+    finally:
+        task.close()
+
+
+def test_the_command_names_the_next_junctions_turn_from_20_m_before_it_until_through_it(pixel_task):
+    task = make_task("pixels", replace(pixel_task.config, command=True, routes=(0,)))
+    try:
+        assert task.policy_keys == (PIXELS, SPEED_KEY, COMMAND_KEY)
+        observation = task.reset(0, route=0)
+        assert observation[COMMAND_KEY].tolist() == [1, 0, 0, 0]  # follow the lane from the start
+        route = task.world.route  # route 0: east, straight over the first junction, left at the second
+
+        def command_at(s: float) -> str:
+            x, y, yaw = route.start_pose(s)
+            task.world.car.place(task.world.data, x, y, yaw, 5.0)
+            task.measure()
+            return COMMANDS[task.command()]  # what observe() one-hot encodes, without rendering
+
+        # Along the route 2 m at a time (the Frenet state tracks progress from its last reading).
+        seen = {s: command_at(s) for s in np.arange(0.0, 180.0, 2.0)}
+        junctions = junction_commands(route)
+        (first_in, first_out, first), (left_in, left_out, left) = junctions[:2]
+        assert (first, left) == (GO_STRAIGHT, TURN_LEFT)
+
+        def at(s: float) -> str:
+            return seen[2.0 * round(s / 2.0)]
+
+        # (a few metres either side of each edge: the car's reference point is not the route's)
+        assert at(first_in - 24.0) == "follow_lane" and at(first_in - 16.0) == "go_straight"
+        assert at(first_out + 4.0) == "follow_lane"
+        assert at(left_in - 10.0) == "turn_left" and at(left_out - 4.0) == "turn_left"
+        assert at(left_out + 25.0) == "follow_lane"
+        command_at(left_in)
+        assert task.observe()[COMMAND_KEY].tolist() == [0, 1, 0, 0]
+    finally:
+        task.close()
+
+
+def test_progress_reward_pays_for_speed_along_the_lane(pixel_task):
+    task = make_task("pixels", replace(pixel_task.config, progress_reward=1.0))
+    try:
+        task.reset(0, route=STRAIGHT_ROUTES[0])
+        for _ in range(60):
+            along = task.step(6)
+        assert along.reward_terms["progress"] == pytest.approx(along.info["speed"] * np.cos(along.info["phi"])
+                                                               / task.config.target_speed)
+        assert along.reward_terms["progress"] > 0.3  # moving off along the lane
+        for _ in range(6):  # turning hard: heading away from the lane, part of the speed is not progress
+            turning = task.step(0)
+        speed_share = turning.info["speed"] / task.config.target_speed
+        assert abs(turning.info["phi"]) > 0.05 and turning.reward_terms["progress"] < speed_share - 0.001
+    finally:
+        task.close()
 
 
 def test_ray_observation_matches_its_spec_and_sees_a_cone_ahead(ray_task):

@@ -32,13 +32,21 @@ from agents.evaluation.town import drive_routes, route_plots, route_table
 from agents.evaluation.workers import EpisodeJob, EpisodeRunner
 from agents.learner.policies import Policy
 from agents.rules.avoidance import AvoidanceConfig
-from mjdrive.tasks import task_config
+from mjdrive.configs import override, parse_overrides
+from mjdrive.tasks import TASKS, task_config
 
 
 def policy_arguments(parser: argparse.ArgumentParser) -> None:
     """--checkpoint and --random: what drives, for every task with one policy file."""
     parser.add_argument("--checkpoint", default=None, help="policy file (default: the shipped one)")
     parser.add_argument("--random", action="store_true", help="uniform-random actions instead of a policy")
+
+
+def task_override_arguments(parser: argparse.ArgumentParser) -> None:
+    """task.key=value overrides of the task config the episodes run in."""
+    parser.add_argument("task_overrides", nargs="*", metavar="task.key=value",
+                        help="change the task config the episodes run in (e.g. task.start=far_corner); "
+                             "the policy's inputs must stay the same")
 
 
 def plots_argument(parser: argparse.ArgumentParser) -> None:
@@ -49,14 +57,30 @@ def load_policy(record, args) -> Policy:
     """The policy ``args`` ask for (--checkpoint, the shipped file, or --random where the command
     has it), in the task config the task's evaluations run in."""
     if getattr(args, "random", False):
-        return Policy.uniform_random(record.name, record.evaluation_task(task_config(record.name)))
+        config = record.evaluation_task(task_config(record.name))
+        return Policy.uniform_random(record.name, _task_overridden(config, args))
     path = args.checkpoint or record.shipped
     if path is None:
         raise ValueError(f"no {record.name} policy is shipped: train one with `mjdrive train {record.name}` "
                          "and pass --checkpoint")
     policy = Policy.load(record.name, path)
-    policy.config = record.evaluation_task(policy.config)
+    config = _task_overridden(record.evaluation_task(policy.config), args)
+    task_class = TASKS[record.name][0]
+    before, after = task_class.policy_specs(policy.config), task_class.policy_specs(config)
+    if before != after:
+        raise ValueError(f"{' '.join(args.task_overrides)} changes the inputs of the policy in {path}; "
+                         "evaluate it in a task config with the inputs it was trained on")
+    policy.config = config
     return policy
+
+
+def _task_overridden(config, args):
+    """``config`` with the ``task.key=value`` overrides on the command line (none: unchanged)."""
+    pairs = parse_overrides(getattr(args, "task_overrides", None) or [])
+    wrong = [key for key in pairs if not key.startswith("task.")]
+    if wrong:
+        raise ValueError(f"evaluation overrides change the task config only: task.KEY=VALUE, got {wrong}")
+    return override(config, {key[len("task."):]: value for key, value in pairs.items()})
 
 
 @dataclass(frozen=True)
@@ -73,6 +97,7 @@ class EpisodesEvaluation:
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         policy_arguments(parser)
+        task_override_arguments(parser)
         parser.add_argument("--episodes", type=int, default=self.episodes, help="default %(default)s")
         if self.braking:
             plots_argument(parser)

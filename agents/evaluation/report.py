@@ -38,6 +38,8 @@ COLUMNS = {
     "mean_abs_phi": ("mean abs phi (deg)", lambda v: "-" if np.isnan(v) else f"{np.degrees(v):.2f}"),
     "mean_duration": ("mean duration (s)", _number(1)),
     "interventions": ("interventions per episode", _number(1)),
+    "slowed": ("slower (too close ahead) per episode", _number(1)),
+    "kept_lane": ("kept lane (unsafe change) per episode", _number(1)),
     "median_final_gap": ("median final gap (m)", _number(2)),
     "median_stop_gap": ("median gap at standstill (m)", _number(2)),
     "median_ttc_at_onset": ("median TTC at brake onset (s)", _number(2)),

@@ -54,6 +54,7 @@ class DQNConfig:
     buffer_size: int = 500_000             # Table II
     hidden: tuple[int, ...] = (64, 64)     # widths of the fully connected layers
     network: str = "mlp"                   # "mlp", or for images "cnn" / "cnn_seed003" (agents.learner.networks)
+    random_shift: int = 0                  # pixels: replayed images shifted by up to this much (DrQ); 0: none
     exploration: str = "egreedy"           # or "softmax": seed 001's softmax(temperature * Q) sampling
     softmax_temperature: float = 100.0     # seed 001's Kivy agent: softmax(Q * 100)
     target_update_interval: int = 500      # gradient steps between hard target updates
@@ -71,6 +72,7 @@ class DQNConfig:
         check_range("dqn.eps_decay_rate", self.eps_decay_rate, 0.0, 1.0)
         check_range("dqn.buffer_size", self.buffer_size, 1, 10**8, integer=True)
         check_range("dqn.reward_scale", self.reward_scale, 1e-6, 1e3)
+        check_range("dqn.random_shift", self.random_shift, 0, 16, "pixels", integer=True)
         check_range("dqn.target_update_interval", self.target_update_interval, 1, 10**7, integer=True)
         if self.network not in NETWORKS:
             raise ValueError(f"dqn.network must be one of {NETWORKS}, got {self.network!r}")
@@ -234,6 +236,20 @@ class PixelTrainConfig(TrainConfig):
         eval_interval=10_000, eval_episodes=4, checkpoint_interval=10_000))
 
 
+# Named pixel configurations: `mjdrive train pixels` overrides (docs/results.md's rows). seed003 is
+# PixelTrainConfig as it stands; the others are issue #15's levers on a 64 x 64 image: two frames
+# stacked, each decision held for two periods (10 Hz), seed 003's full network (its third stage
+# unstrided, a 4 x 4 map at this size) and the target network synced every 250 gradient steps.
+_PIXEL_LEVERS = ("task.image_size=64", "task.frame_stack=2", "task.action_repeat=2", "dqn.network=cnn_seed003",
+                 "dqn.target_update_interval=250", "run.frames=40000")
+PIXEL_CONFIGS: dict[str, tuple[str, ...]] = {
+    "seed003": (),
+    "gray64": ("task.image=gray", *_PIXEL_LEVERS),
+    "masks64": ("task.image=masks", *_PIXEL_LEVERS),
+    "masks_depth64": ("task.image=masks_depth", *_PIXEL_LEVERS),
+}
+
+
 @dataclass(frozen=True)
 class RayTrainConfig(TrainConfig):
     """Training seed 001's destination seeker with its agent's values: a 30-unit hidden
@@ -243,7 +259,10 @@ class RayTrainConfig(TrainConfig):
     until it is stopped; here 60000 decisions. Training episodes start anywhere on the
     streets (the destination stays at the far corner), so that the car meets every street
     and junction, as seed 001's car does driving to and from its destination; evaluation
-    starts at the corner.
+    starts at the corner. Options beyond seed 001 (off by default; see mjdrive.tasks.rays):
+    task.guidance=route|both (the bearing to the shortest street route's look-ahead point,
+    task.route_ahead m on, and the route's length), task.progress=route, task.goal_range=lo,hi
+    (destinations drawn by route distance), task.round_trip=true, task.start=far_corner.
     """
 
     task: RayConfig = field(default_factory=lambda: RayConfig(start="anywhere"))

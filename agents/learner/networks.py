@@ -17,6 +17,8 @@ import torch
 from torch import nn
 from torchrl.modules import MLP
 
+from mjdrive.tasks.base import ObservationSpec
+
 NETWORKS = ("mlp", "cnn", "cnn_seed003")
 _THIRD_STRIDE = {"cnn": 2, "cnn_seed003": 1}
 
@@ -48,18 +50,47 @@ def q_network(low, high, num_actions: int, hidden: tuple[int, ...]) -> nn.Module
     return nn.Sequential(_scale(low, high), mlp)
 
 
-class PixelQNetwork(nn.Module):
-    """Q(image, speed, .): uint8 images (..., C, H, W) and speeds (..., 1) -> (..., num_actions).
+class RandomShift(nn.Module):
+    """DrQ's image augmentation (Kostrikov et al., 2021): in train mode, each image of the batch
+    is padded by ``pad`` pixels (edges repeated) and cropped back at a random offset, i.e.
+    shifted by up to ``pad`` pixels each way; in eval mode, and with ``pad=0``, the identity.
+    (N, C, H, W) float -> the same shape."""
 
-    Pixels are divided by 255; the speed, scaled to [-1, 1] by its bounds, joins
-    the flattened convolution features at the first fully connected layer
-    (seed 003 VI.A: "these two signals are concatenated").
+    def __init__(self, pad: int):
+        super().__init__()
+        self.pad = pad
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        if not self.training or self.pad == 0:
+            return images
+        n, _, h, w = images.shape
+        padded = nn.functional.pad(images, (self.pad,) * 4, mode="replicate")
+        dx, dy = torch.randint(0, 2 * self.pad + 1, (2, n), device=images.device).tolist()
+        return torch.stack([padded[i, :, dy[i]:dy[i] + h, dx[i]:dx[i] + w] for i in range(n)])
+
+
+def joined_vector_spec(specs: list) -> ObservationSpec:
+    """The vector specs among ``specs`` (not the images) as one: names, lows and highs in order."""
+    vectors = [spec for spec in specs if hasattr(spec, "low")]
+    return ObservationSpec(tuple(n for v in vectors for n in v.names), tuple(x for v in vectors for x in v.low),
+                           tuple(x for v in vectors for x in v.high))
+
+
+class PixelQNetwork(nn.Module):
+    """Q(image, speed, [command], .): uint8 images (..., C, H, W) and the vectors beside them, the
+    speed (..., 1) and, where the task gives it, the junction command (..., 4) -> (..., num_actions).
+
+    Pixels are divided by 255; the vectors, joined and scaled to [-1, 1] by their bounds
+    (``speed_low``/``speed_high`` cover all of them), join the flattened convolution
+    features at the first fully connected layer (seed 003 VI.A: "these two signals
+    are concatenated").
     """
 
     def __init__(self, image_shape: tuple[int, int, int], speed_low, speed_high, num_actions: int,
-                 hidden: tuple[int, ...] = (256, 32), third_stride: int = 2):
+                 hidden: tuple[int, ...] = (256, 32), third_stride: int = 2, random_shift: int = 0):
         super().__init__()
         channels = image_shape[0]
+        self.augment = RandomShift(random_shift)
         self.features = nn.Sequential(
             nn.Conv2d(channels, 32, 8, stride=4), nn.BatchNorm2d(32), nn.ReLU(),
             nn.Conv2d(32, 64, 4, stride=2), nn.BatchNorm2d(64), nn.ReLU(),
@@ -73,23 +104,27 @@ class PixelQNetwork(nn.Module):
         self.head = MLP(in_features=flat + len(speed_low), out_features=num_actions, num_cells=list(hidden),
                         activation_class=nn.ReLU)
 
-    def forward(self, image: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+    def forward(self, image: torch.Tensor, *vectors: torch.Tensor) -> torch.Tensor:
         batch = image.shape[:-3]
         pixels = image.reshape(-1, *image.shape[-3:]).float() / 255.0
-        features = torch.cat([self.features(pixels), self.speed_scale(speed.reshape(pixels.shape[0], -1))], dim=-1)
+        beside = torch.cat([v.reshape(pixels.shape[0], -1) for v in vectors], dim=-1)
+        features = torch.cat([self.features(self.augment(pixels)), self.speed_scale(beside)], dim=-1)
         return self.head(features).reshape(*batch, -1)
 
 
-def build_q_network(kind: str, specs: list, num_actions: int, hidden: tuple[int, ...]) -> nn.Module:
+def build_q_network(kind: str, specs: list, num_actions: int, hidden: tuple[int, ...],
+                    random_shift: int = 0) -> nn.Module:
     """The Q-network ``kind`` (one of ``NETWORKS``) over the observation ``specs`` the policy
-    reads: one vector spec for ``mlp``; an image spec and a speed spec for the CNNs."""
+    reads: one vector spec for ``mlp``; an image spec and the vector specs beside it for the CNNs,
+    whose images are shifted by up to ``random_shift`` pixels while learning (:class:`RandomShift`)."""
     if kind == "mlp":
         if len(specs) != 1 or not hasattr(specs[0], "low"):
             raise ValueError(f"the mlp network reads one observation vector, got {len(specs)} inputs")
         return q_network(specs[0].low, specs[0].high, num_actions, hidden)
     if kind in _THIRD_STRIDE:
-        if len(specs) != 2 or not hasattr(specs[1], "low"):
-            raise ValueError(f"the {kind} network reads an image and a speed vector, got {len(specs)} inputs")
-        image, speed = specs
-        return PixelQNetwork(tuple(image.shape), speed.low, speed.high, num_actions, hidden, _THIRD_STRIDE[kind])
+        if len(specs) < 2 or hasattr(specs[0], "low") or not all(hasattr(s, "low") for s in specs[1:]):
+            raise ValueError(f"the {kind} network reads an image and the vectors beside it, got {len(specs)} inputs")
+        image, speed = specs[0], joined_vector_spec(specs[1:])
+        return PixelQNetwork(tuple(image.shape), speed.low, speed.high, num_actions, hidden, _THIRD_STRIDE[kind],
+                             random_shift)
     raise ValueError(f"dqn.network must be one of {NETWORKS}, got {kind!r}")

@@ -10,7 +10,7 @@ import torch
 from torchrl.modules import QValueActor
 
 from agents.learner.checkpoints import CheckpointError, PolicyFile, load_policy_file
-from agents.learner.networks import build_q_network
+from agents.learner.networks import build_q_network, joined_vector_spec
 from mjdrive.configs import from_flat
 from mjdrive.tasks import TASKS, task_config
 from mjdrive.tasks.base import ImageSpec, ObservationSpec
@@ -40,11 +40,11 @@ def load_actor(path: str | Path, task: str) -> tuple[QValueActor, PolicyFile]:
     task_class = TASKS[task][0]
     policy = load_policy_file(path, task=task, observation_key=task_class.policy_keys[0])
     config = task_config_of(policy)
-    expected_keys = list(task_class.policy_keys)
+    expected_keys = list(task_class.input_keys(config))
     if policy.input_keys != expected_keys:
         raise CheckpointError(f"{path}: input_keys {policy.input_keys}, expected {expected_keys}")
     specs = [task_class.policy_specs(config)[k] for k in expected_keys]
-    names = list(specs[-1].names)  # the vector input: the whole observation, or the speed beside an image
+    names = list(joined_vector_spec(specs).names)  # the vector input: the whole observation, or what is beside an image
     if policy.observation_names != names:
         raise CheckpointError(f"{path}: observation_names {policy.observation_names} do not match its task "
                               f"config's {names}")

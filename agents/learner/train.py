@@ -46,6 +46,7 @@ from agents.learner.dqn import (
     make_target_updater,
 )
 from agents.learner.loggers import CSVLog, flush_logger, make_logger
+from agents.learner.networks import joined_vector_spec
 from agents.registry import record, train_config
 from agents.rules.avoidance import AvoidanceLayer
 from mjdrive.configs import flatten
@@ -111,7 +112,7 @@ class Learner:
         dqn = run.config.dqn
         self.device = torch.device(run.config.run.device)
         task_class = TASKS[run.task][0]
-        self.keys = task_class.policy_keys
+        self.keys = task_class.input_keys(run.config.task)
         self.specs = [task_class.policy_specs(run.config.task)[k] for k in self.keys]
         action_spec = action_spec.to(self.device)
         self.actor = make_actor(self.specs, self.keys, action_spec, dqn).to(self.device)
@@ -146,7 +147,7 @@ class Learner:
 
     def policy_file(self, run: Run, counters: dict) -> PolicyFile:
         """The greedy network and what made it, as a shippable policy file."""
-        vector = self.specs[-1]  # the vector input: the whole observation, or the pixel task's speed
+        vector = joined_vector_spec(self.specs)  # the vector input: the whole observation, or what is beside an image
         weights = self.actor.module[0].module.state_dict()
         return PolicyFile(task=run.task, algo=run.algo, observation_key=self.keys[0],
                           observation_names=list(vector.names), low=list(vector.low), high=list(vector.high),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import bisect
 import functools
+import heapq
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -125,11 +126,127 @@ class Frenet:
     phi: np.ndarray
     lane_id: np.ndarray
     xy: np.ndarray = field(repr=False)
-    layout: "Layout" = field(repr=False)
+    layout: Layout = field(repr=False)
 
     @functools.cached_property
     def on_road(self) -> np.ndarray:
         return self.layout.on_road(self.xy)
+
+
+class StreetGraph:
+    """Shortest street routes between junctions: what a navigation system gives.
+
+    The graph's nodes are the network's junctions (at their centres) and its edges
+    the streets between neighbouring junctions, both ways, each as the straight
+    line joining the two centres (the street's centre line in the town, whose
+    length is the town's pitch). A route runs along those lines and may turn any
+    way at a junction; it ignores lanes and their direction. Distances and next
+    hops between all junctions are computed once (Dijkstra from every junction),
+    so that a query for one position costs one projection onto the edges.
+    """
+
+    def __init__(self, centres, nodes, edges):
+        """``centres`` (K, 2) m; ``nodes``: each junction's name (the town's (i, j));
+        ``edges``: (a, b) index pairs of neighbouring junctions (once each)."""
+        self.centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+        self.nodes = tuple(nodes)
+        self._index = {node: k for k, node in enumerate(self.nodes)}
+        self.edges = np.asarray(edges, dtype=int).reshape(-1, 2)
+        if not len(self.edges):
+            raise ValueError("a street graph needs at least one street between two junctions")
+        a, b = self.centres[self.edges[:, 0]], self.centres[self.edges[:, 1]]
+        self.edge_length = np.hypot(*(b - a).T)
+        self._start = a
+        self._unit = (b - a) / self.edge_length[:, None]
+        k = len(self.centres)
+        self.neighbours: list[list[tuple[int, float]]] = [[] for _ in range(k)]
+        for (i, j), length in zip(self.edges.tolist(), self.edge_length.tolist()):
+            self.neighbours[i].append((j, length))
+            self.neighbours[j].append((i, length))
+        self.distance = np.full((k, k), np.inf)   # distance[i, g]: the shortest route from i to g (m)
+        self.next_hop = np.full((k, k), -1, int)  # next_hop[i, g]: the junction after i on it (-1 at g)
+        for goal in range(k):
+            self._dijkstra(goal)
+
+    @classmethod
+    def from_network(cls, network: RoadNetwork) -> StreetGraph:
+        """The junctions of ``network`` joined by its lanes that run from one junction to another
+        (each lane end taken at the nearest junction centre; connectors, whose two ends are at one
+        junction, join nothing)."""
+        if not network.junctions:
+            raise ValueError(f"the {network.name} network has no junctions to route between")
+        centres = np.array([j.centre for j in network.junctions], dtype=float)
+        edges = set()
+        for lane in network.lanes:
+            ends = lane.path.position(np.array([0.0, lane.length]))
+            near = np.argmin(np.hypot(*(ends[:, None, :] - centres[None]).transpose(2, 0, 1)), axis=1)
+            if near[0] != near[1]:
+                edges.add((int(min(near)), int(max(near))))
+        return cls(centres, [j.node for j in network.junctions], sorted(edges))
+
+    def index(self, node) -> int:
+        """The index of junction ``node`` (its name, e.g. the town's (i, j))."""
+        try:
+            return self._index[tuple(node) if isinstance(node, (list, tuple, np.ndarray)) else node]
+        except KeyError:
+            raise ValueError(f"no junction {node!r} in the street graph") from None
+
+    def _dijkstra(self, goal: int) -> None:
+        dist, hop = self.distance[:, goal], self.next_hop[:, goal]
+        dist[goal] = 0.0
+        queue = [(0.0, goal)]
+        while queue:
+            d, i = heapq.heappop(queue)
+            if d > dist[i]:
+                continue
+            for j, length in self.neighbours[i]:
+                if d + length < dist[j] - 1e-9:
+                    dist[j], hop[j] = d + length, i
+                    heapq.heappush(queue, (d + length, j))
+
+    def project(self, xy) -> tuple[int, float]:
+        """The street nearest the point ``xy`` (2,) m: its edge index and the arc length (m) of the
+        point's projection from the edge's first junction."""
+        p = np.asarray(xy, dtype=float)[:2]
+        t = np.clip(np.einsum("ij,ij->i", p - self._start, self._unit), 0.0, self.edge_length)
+        gap = p - (self._start + t[:, None] * self._unit)
+        edge = int(np.argmin(np.einsum("ij,ij->i", gap, gap)))
+        return edge, float(t[edge])
+
+    def route(self, xy, goal: int, ahead: float = 0.0) -> tuple[np.ndarray, float, int]:
+        """The shortest street route from the point ``xy`` to junction index ``goal``.
+
+        The point is first projected onto its nearest street; the route leaves along it
+        towards the end from which the rest is shorter, whichever way the car faces (a car
+        headed the wrong way sees the route behind it, and every metre on costs progress).
+
+        Returns:
+            ``(point, distance, next_junction)``: the point (2,) m ``ahead`` m along the route
+            (the goal's centre when the route is shorter), the route's length (m) from the
+            projection, and the index of the first junction it reaches.
+        """
+        edge, t = self.project(xy)
+        a, b = self.edges[edge]
+        length = self.edge_length[edge]
+        via_a, via_b = t + self.distance[a, goal], (length - t) + self.distance[b, goal]
+        towards_a = via_a <= via_b
+        node, left = (int(a), t) if towards_a else (int(b), length - t)
+        direction = -self._unit[edge] if node == a else self._unit[edge]
+        here = self._start[edge] + t * self._unit[edge]
+        distance = float(via_a if towards_a else via_b)
+        if ahead <= left:
+            return here + ahead * direction, distance, node
+        ahead -= left
+        first, i = node, node
+        while i != goal:
+            j = int(self.next_hop[i, goal])
+            step = self.centres[j] - self.centres[i]
+            length = float(np.hypot(*step))
+            if ahead <= length:
+                return self.centres[i] + (ahead / length) * step, distance, first
+            ahead -= length
+            i = j
+        return self.centres[goal].copy(), distance, first
 
 
 class Route:
@@ -197,6 +314,11 @@ class RoadNetwork:
 
     def lane(self, lane_id: int) -> Lane:
         return self.lanes[lane_id]
+
+    @functools.cached_property
+    def street_graph(self) -> StreetGraph:
+        """Shortest street routes between the junctions (built on first use); see :class:`StreetGraph`."""
+        return StreetGraph.from_network(self)
 
     def route(self, index: int) -> Route:
         """Route by index; raises IndexError naming the valid range."""

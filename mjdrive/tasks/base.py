@@ -131,6 +131,12 @@ class TaskBase:
         raise NotImplementedError
 
     @classmethod
+    def input_keys(cls, config) -> tuple[str, ...]:
+        """The inputs the policy reads with ``config``: ``policy_keys``, unless the config adds some
+        (the pixel task's junction command)."""
+        return tuple(cls.policy_specs(config))
+
+    @classmethod
     def action_count(cls, config) -> int:
         """How many discrete actions the task takes with ``config``."""
         return cls.num_actions

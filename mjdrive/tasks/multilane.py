@@ -17,7 +17,8 @@ and insertion runs through the ego's 100 s.
 Reward: seed 004 Table 1, its rows tried in order (each row is an "else"):
 see :func:`multilane_reward`. The paper does not give d_proximity; 20 m here.
 The collision-avoidance layer that seed 004 runs outside learning is on the
-learning side (``agents.rules.avoidance``); it reads :data:`~mjdrive.tasks.highway.LEADER_KEY`.
+learning side (``agents.rules.avoidance``); it reads :data:`~mjdrive.tasks.highway.LEADER_KEY`
+and :data:`LANE_GAPS_KEY`, which the policy does not see.
 """
 
 from __future__ import annotations
@@ -30,10 +31,21 @@ from mjdrive.checks import check_interval, check_range
 from mjdrive.tasks.base import ObservationSpec
 from mjdrive.tasks.highway import MetaActionTask
 from mjdrive.tasks.meta_actions import MetaActionConfig
-from mjdrive.tasks.neighbours import surrounding, surrounding_spec
+from mjdrive.tasks.neighbours import (
+    lane_gaps,
+    lane_gaps_spec,
+    surrounding,
+    surrounding_spec,
+)
 from mjdrive.traffic import HighwayTrafficConfig, PoissonConfig
 
 OBSERVATION_KEY = "multilane_observation"
+LANE_GAPS_KEY = "lane_gaps"
+"""The ego's target lane (the one it is in or changing into) and the lanes to its left and right,
+(16,): for each, whether it exists (1/0), then gap (m) and speed (m/s) of the nearest vehicle ahead
+and behind in it; then the ego's offset from the target lane's centre (lane widths, left positive):
+:func:`~mjdrive.tasks.neighbours.lane_gaps`. What a collision-avoidance layer checks before and
+during a lane change (``agents.rules.avoidance``), beside the policy's own observation."""
 SPEED_LIMIT = 22.22  # m/s, seed 004 VII.A
 
 
@@ -145,6 +157,7 @@ class MultilaneTask(MetaActionTask):
         config = config or MultilaneConfig()
         config.validate()
         super().__init__(config, config.traffic())
+        self.observation_specs[LANE_GAPS_KEY] = lane_gaps_spec(config.sensing_range, 40.0)
 
     @classmethod
     def policy_spec(cls, config: MultilaneConfig) -> ObservationSpec:
@@ -159,6 +172,18 @@ class MultilaneTask(MetaActionTask):
         self.six = surrounding(self.ego, self.others, self.config.lanes, self.config.sensing_range,
                                self.car_length)
         """Gap and speed of the six surrounding vehicles at the last read, (6, 2)."""
+
+    def lane_gaps(self) -> np.ndarray:
+        """The lane the ego is in or changing into (the driver's target lane) and those beside it at
+        the last read, (16,): see :func:`~mjdrive.tasks.neighbours.lane_gaps`."""
+        return lane_gaps(self.ego, self.others, self.driver.target_lane, self.offsets, self.lane_width,
+                         self.world.traffic.half_width, self.config.sensing_range, self.car_length)
+
+    def observe(self) -> dict[str, np.ndarray]:
+        observations = super().observe()
+        spec = self.observation_specs[LANE_GAPS_KEY]
+        observations[LANE_GAPS_KEY] = np.clip(self.lane_gaps(), spec.low, spec.high).astype(np.float32)
+        return observations
 
     def _lane_from_right(self) -> int:
         return self.config.lanes - 1 - int(self.ego.lane[0])

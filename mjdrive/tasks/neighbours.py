@@ -184,3 +184,61 @@ def leader(ego: RoadState, others: RoadState, length: float, no_leader_gap: floa
         return no_leader_gap, float(ego.speed[0])
     j = np.flatnonzero(mine)[np.argmin(ahead[mine])]
     return float(max(ahead[j] - length, 0.0)), float(others.speed[j])
+
+
+# --- the ego's lane and those beside it: what a lane change moves into ----------------------------
+
+LANES = ("left", "target", "right")
+LANE_FIELDS = ("exists", "ahead.gap", "ahead.speed", "behind.gap", "behind.speed")
+
+
+def lane_gaps_spec(sensing_range: float, max_speed: float) -> ObservationSpec:
+    """Names and bounds of :func:`lane_gaps`' vector (16,): for each lane of :data:`LANES`, the
+    fields of :data:`LANE_FIELDS` (1/0, then m, m/s, m, m/s), then ``offset`` (lane widths)."""
+    names = tuple(f"{lane}.{what}" for lane in LANES for what in LANE_FIELDS) + ("offset",)
+    low = (0.0, 0.0, 0.0, 0.0, 0.0) * len(LANES) + (-2.0,)
+    high = (1.0, sensing_range, max_speed, sensing_range, max_speed) * len(LANES) + (2.0,)
+    return ObservationSpec(names, low, high)
+
+
+def lane_gaps(ego: RoadState, others: RoadState, lane: int, offsets: np.ndarray, lane_width: float,
+              half_width: float, sensing_range: float, length: float) -> np.ndarray:
+    """The ego's target ``lane`` (the lane it is in, or changing into) and the lanes to its left and
+    right, as a lane change finds them, in :func:`lane_gaps_spec`'s order (16,).
+
+    Per lane of :data:`LANES`: whether it exists (1/0), then gap (m, bumper to bumper along the
+    road, at least 0) and speed (m/s) of the nearest vehicle ahead of the ego in it and of the
+    nearest one behind. Then ``offset``: how far the ego's centre is from the target lane's
+    centre, in lane widths, left positive (mid-change, the side it comes from).
+
+    A vehicle is in a lane if its body (``half_width``, m, either side of its centre) overlaps the
+    lane, or if it is moving sideways towards it from less than a lane away (a lane change into
+    it): one changing lanes counts in both, as the traffic model counts it. A vehicle level with
+    the ego (same ``s``) counts as ahead, at gap 0. Nobody within ``sensing_range`` ahead or
+    behind, and a lane that does not exist, read as the sensing range at the ego's own speed
+    (no closing): unlike :func:`surrounding`'s speed 0, which a rule would read as a car
+    standing at the range.
+    """
+    offsets = np.asarray(offsets, dtype=float)
+    table = np.zeros((len(LANES), len(LANE_FIELDS)))
+    speed = float(ego.speed[0])
+    reach = 0.5 * lane_width + half_width
+    ds = others.s - ego.s[0]
+    gap = np.maximum(np.abs(ds) - length, 0.0)
+    for k, side in enumerate((-1, 0, 1)):  # lane index - 1 is the lane to the left
+        table[k] = (0.0, sensing_range, speed, sensing_range, speed)
+        target = lane + side
+        if not 0 <= target < len(offsets):
+            continue
+        table[k, 0] = 1.0
+        across = offsets[target] - others.d
+        moving_in = (others.lateral_speed != 0.0) & (np.sign(others.lateral_speed) == np.sign(across)) \
+            & (np.abs(across) < lane_width)
+        there = (np.abs(across) < reach) | moving_in
+        for column, ahead in ((1, ds >= 0.0), (3, ds < 0.0)):
+            mine = there & ahead & (gap < sensing_range)
+            if mine.any():
+                j = np.flatnonzero(mine)[np.argmin(gap[mine])]
+                table[k, column:column + 2] = (gap[j], others.speed[j])
+    offset = (float(ego.d[0]) - offsets[lane]) / lane_width
+    return np.append(table.ravel(), offset)

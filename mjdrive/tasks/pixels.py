@@ -1,17 +1,27 @@
-"""Seed 003's camera steering task: steer from a grayscale camera frame and the speed alone.
+"""Seed 003's camera steering task: steer from a camera image and the speed alone.
 
-The policy sees the front camera as a 128 x 128 grayscale image (uint8,
-shape (1, 128, 128)) and the car's speed, and picks one of 13 steering
+The policy sees the front camera as an ``image_size`` square image (uint8) and
+the car's speed, and picks one of 13 steering
 values evenly spread over [-0.75, 0.75] (CARLA steer, negative = left). A PI
 speed controller holds 30 km/h underneath (seed 003 IV.D), easing off behind
 the car or red light ahead (the traffic model's gap, IDM), so that a crash is
 the steering's doing. Decisions run at 20 Hz, seed 003's loop rate.
+
+Which image (``image``, :data:`IMAGE_INPUTS`): seed 003's 128 x 128 grayscale
+frame (``gray``, one channel), or the same camera's segmentation and depth, the
+mission's own sensors: ``masks`` (road, lane-marking and obstacle masks, 0 or
+255) and ``masks_depth`` (the same and a depth channel, 255 at the camera
+falling to 0 at ``depth_range``). ``frame_stack`` > 1 stacks the last frames
+along the channels, oldest first (the first frame of an episode repeated), so
+that the policy can see how the view moves; the image is (channels x
+frame_stack, image_size, image_size).
 
 Seed 003 gives the reward only in words: "positive rewards encourage smooth
 lane-following and target-speed maintenance; collision and lane-departure
 events trigger penalty signals". Per step here:
     lane_reward * max(0, 1 - |d| / lane_reward_width)
   + speed_reward * max(0, 1 - |v - v_target| / v_target)
+  + progress_reward * v cos(phi) / v_target
   + collision_penalty [collision] + departure_penalty [departure]
 where a departure is |d| > departure_distance (into the oncoming lane) or the
 car's centre leaving the road (over the curb on the right).
@@ -22,6 +32,7 @@ the town's straight routes (3-6), through two intersections each, among traffic.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -30,6 +41,7 @@ from mjdrive.checks import check_range
 from mjdrive.controllers import FollowerConfig, SpeedPID
 from mjdrive.roads.town import STRAIGHT_ROUTES
 from mjdrive.scene import SceneConfig
+from mjdrive.semantics import SemanticClass
 from mjdrive.sensors import SensorConfig, SensorRig
 from mjdrive.tasks.base import (
     COLLISION,
@@ -50,6 +62,23 @@ from mjdrive.world import World
 
 OBSERVATION_KEY = "pixels"
 SPEED_KEY = "pixels_speed"
+COMMAND_KEY = "pixels_command"
+# The high-level command at the next junction, one-hot (CARLA's conditional driving): in this order.
+COMMANDS = ("follow_lane", "turn_left", "turn_right", "go_straight")
+FOLLOW_LANE, TURN_LEFT, TURN_RIGHT, GO_STRAIGHT = range(len(COMMANDS))
+
+# The channels of each camera input, in order: a mask channel is 255 where the pixel is of
+# one of its classes, depth is 255 * (1 - depth / depth_range) clipped to [0, 255].
+IMAGE_INPUTS: dict[str, tuple[str, ...]] = {
+    "gray": ("gray",),                                               # seed 003
+    "masks": ("road", "lane_marking", "obstacle"),
+    "masks_depth": ("road", "lane_marking", "obstacle", "depth"),
+}
+MASK_CLASSES: dict[str, tuple[SemanticClass, ...]] = {
+    "road": (SemanticClass.ROAD,),
+    "lane_marking": (SemanticClass.LANE_MARKING,),
+    "obstacle": (SemanticClass.VEHICLE, SemanticClass.PEDESTRIAN, SemanticClass.PROP),
+}
 
 
 @dataclass(frozen=True)
@@ -60,15 +89,21 @@ class PixelConfig:
     max_steer: float = 0.75              # ... spanning -0.75 to +0.75 (CARLA steer)
     target_speed: float = 30.0 / 3.6     # m/s: the PID holds 30 km/h (seed 003 IV.D)
     image_size: int = 128                # pixels: 128 x 128 grayscale (seed 003 IV)
+    image: str = "gray"                  # which camera image: a key of IMAGE_INPUTS (seed 003: gray)
+    depth_range: float = 50.0            # m: the depth channel's far end (masks_depth)
+    frame_stack: int = 1                 # the last this many frames, stacked along the channels
     max_speed: float = 20.0              # m/s: the speed input's upper bound
     lane_reward: float = 1.0             # per step at the lane centre ...
     lane_reward_width: float = 1.75      # m: ... falling to 0 at this |d| (half a town lane)
     speed_reward: float = 0.5            # per step at the target speed
+    progress_reward: float = 0.0         # per step at the target speed along the lane (v cos(phi) / v_target)
     collision_penalty: float = -100.0
     departure_penalty: float = -100.0
     departure_distance: float = 2.0      # m of |d| that is a lane departure, as is leaving the road (ends it)
     max_steps: int = 1000                # seed 003's longest episodes: about 1000 steps
     routes: tuple[int, ...] = STRAIGHT_ROUTES
+    command: bool = False                # also give the policy the command at the next junction (COMMANDS) ...
+    command_distance: float = 20.0       # m: ... from this far before the junction until through it
     random_start: bool = True            # start anywhere along the first 70 % of the route ...
     start_offset: float = 0.5            # m: ... up to this far off the lane centre ...
     start_heading: float = 0.1           # rad: ... and turned up to this much
@@ -86,6 +121,11 @@ class PixelConfig:
         check_range("PixelConfig.max_steer", self.max_steer, 0.05, 1.0)
         check_range("PixelConfig.target_speed", self.target_speed, 0.5, 30.0, "m/s")
         check_range("PixelConfig.image_size", self.image_size, 16, 512, "pixels", integer=True)
+        if self.image not in IMAGE_INPUTS:
+            raise ValueError(f"PixelConfig.image must be one of {sorted(IMAGE_INPUTS)}, got {self.image!r}")
+        check_range("PixelConfig.depth_range", self.depth_range, 1.0, 500.0, "m")
+        check_range("PixelConfig.frame_stack", self.frame_stack, 1, 8, integer=True)
+        check_range("PixelConfig.progress_reward", self.progress_reward, 0.0, 100.0)
         check_range("PixelConfig.max_speed", self.max_speed, self.target_speed, 70.0, "m/s")
         check_range("PixelConfig.lane_reward_width", self.lane_reward_width, 0.1, 10.0, "m")
         check_range("PixelConfig.departure_distance", self.departure_distance, 0.5, 10.0, "m")
@@ -101,10 +141,26 @@ class PixelConfig:
                 raise ValueError(f"PixelConfig.sensors.{name} ({size}) is set by PixelConfig.image_size "
                                  f"({self.image_size}), which wins: set image_size instead")
         check_range("PixelConfig.action_repeat", self.action_repeat, 1, 20, integer=True)
+        check_range("PixelConfig.command_distance", self.command_distance, 0.0, 100.0, "m")
         if not self.routes or any(r not in range(7) for r in self.routes):
             raise ValueError(f"PixelConfig.routes must be town route indices in [0, 6], got {self.routes!r}")
         self.speed_control.validate()
         self.sensors.validate()
+
+
+def junction_commands(route) -> list[tuple[float, float, int]]:
+    """The junctions along ``route`` (a :class:`~mjdrive.roads.network.Route`): for each lane of it
+    that crosses a junction (a connector, named "node ..."), its start and end arc lengths (m) and
+    its manoeuvre, TURN_LEFT, TURN_RIGHT or GO_STRAIGHT, from the heading it turns through."""
+    junctions = []
+    for lane, start in zip(route.lanes, route.lane_start):
+        if not lane.name.startswith("node"):
+            continue
+        headings = lane.path.heading(np.array([0.0, lane.length]))
+        turn = float(np.angle(np.exp(1j * (headings[1] - headings[0]))))  # rad, + = left
+        manoeuvre = TURN_LEFT if turn > np.pi / 4 else TURN_RIGHT if turn < -np.pi / 4 else GO_STRAIGHT
+        junctions.append((float(start), float(start + lane.length), manoeuvre))
+    return junctions
 
 
 def steering_values(config: PixelConfig) -> np.ndarray:
@@ -138,13 +194,20 @@ class PixelTask(TaskBase):
         self._collided = False
         self._state = None
         self._departed = False
+        self._frames: deque[np.ndarray] = deque(maxlen=cfg.frame_stack)
+        self.policy_keys = self.input_keys(cfg)
+        self._junctions: list[tuple[float, float, int]] = []
 
     @classmethod
     def policy_specs(cls, config: PixelConfig) -> dict:
-        """The policy's inputs from the config alone: the image and the speed."""
-        size = config.image_size
-        return {OBSERVATION_KEY: ImageSpec((1, size, size)),
-                SPEED_KEY: ObservationSpec(("v",), (0.0,), (config.max_speed,))}
+        """The policy's inputs from the config alone: the image, the speed and, with ``command``, the
+        command at the next junction."""
+        size, channels = config.image_size, len(IMAGE_INPUTS[config.image]) * config.frame_stack
+        specs = {OBSERVATION_KEY: ImageSpec((channels, size, size)),
+                 SPEED_KEY: ObservationSpec(("v",), (0.0,), (config.max_speed,))}
+        if config.command:
+            specs[COMMAND_KEY] = ObservationSpec(COMMANDS, (0.0,) * len(COMMANDS), (1.0,) * len(COMMANDS))
+        return specs
 
     @classmethod
     def action_count(cls, config: PixelConfig) -> int:
@@ -163,6 +226,9 @@ class PixelTask(TaskBase):
             world.car.place(world.data, x - offset * np.sin(yaw), y + offset * np.cos(yaw), yaw + turn, speed)
         self.rig.reset()
         self.speed_pid.reset()
+        self._frames.clear()
+        self._state = None
+        self._junctions = junction_commands(world.route)
 
     # --- one decision: a steering bin (0 = full left) held for action_repeat periods ----
 
@@ -202,6 +268,7 @@ class PixelTask(TaskBase):
         return summed({
             "lane": cfg.lane_reward * max(0.0, 1.0 - abs(d) / cfg.lane_reward_width),
             "speed": cfg.speed_reward * max(0.0, 1.0 - abs(speed - cfg.target_speed) / cfg.target_speed),
+            "progress": cfg.progress_reward * speed * float(np.cos(self._state.phi[0])) / cfg.target_speed,
             "collision": cfg.collision_penalty * float(self._collided),
             "departure": cfg.departure_penalty * float(self._departed and not self._collided),
         })
@@ -222,7 +289,39 @@ class PixelTask(TaskBase):
         return min(cfg.target_speed, max(0.0, speed + accel))
 
     def observe(self) -> dict[str, np.ndarray]:
-        """The policy's inputs now (renders the camera): image (1, H, W) uint8, speed (1,) m/s."""
+        """The policy's inputs now (renders the camera): image (C x frame_stack, H, W) uint8, speed (1,) m/s."""
+        frame = self.camera_image()
+        while len(self._frames) < self._frames.maxlen - 1:  # an episode's first frame stands in for the ones before
+            self._frames.append(frame)
+        self._frames.append(frame)
         speed = self.world.car.speed(self.world.data)
-        return {OBSERVATION_KEY: self.rig.render_gray()[None],
-                SPEED_KEY: observation_vector(self.observation_specs[SPEED_KEY], {"v": speed})}
+        observations = {OBSERVATION_KEY: np.concatenate(self._frames, axis=0),
+                        SPEED_KEY: observation_vector(self.observation_specs[SPEED_KEY], {"v": speed})}
+        if self.config.command:
+            observations[COMMAND_KEY] = np.eye(len(COMMANDS), dtype=np.float32)[self.command()]
+        return observations
+
+    def command(self) -> int:
+        """The command now (an index of COMMANDS): the next junction's manoeuvre from
+        ``command_distance`` before it until the car is through, else follow the lane."""
+        state = self._state if self._state is not None else self.world.frenet()
+        s = float(state.s[0])
+        for start, end, manoeuvre in self._junctions:
+            if start - self.config.command_distance <= s < end:
+                return manoeuvre
+        return FOLLOW_LANE
+
+    def camera_image(self) -> np.ndarray:
+        """The front camera now as ``config.image``'s channels: (C, H, W) uint8."""
+        cfg = self.config
+        if cfg.image == "gray":
+            return self.rig.render_gray()[None]
+        frame = self.rig.render()
+        channels = []
+        for name in IMAGE_INPUTS[cfg.image]:
+            if name == "depth":
+                nearness = 1.0 - np.minimum(frame.depth, cfg.depth_range) / cfg.depth_range
+                channels.append((255.0 * nearness).astype(np.uint8))
+            else:
+                channels.append(255 * np.isin(frame.classes, MASK_CLASSES[name]).astype(np.uint8))
+        return np.stack(channels)

@@ -11,13 +11,35 @@ as far as ``ray_range``; each beam is a pair of level rays, one at
 the 0.15 m curbs, reading the nearer) and the bearing (rad, + = to the left)
 and distance (m) to the destination.
 
+Options beyond seed 001 (its behaviour is the default):
+
+* ``guidance="route"``: instead of the straight-line bearing and distance, the
+  observation holds ``route_bearing``, the bearing (rad, + = left) to the point
+  ``route_ahead`` m along the shortest street route to the destination (what a
+  navigation system shows; :class:`~mjdrive.roads.network.StreetGraph`), and
+  ``route_distance``, the route's remaining length (m). ``guidance="both"``
+  gives all four.
+* ``progress="route"``: closer/farther is judged by the route distance instead
+  of the straight-line one.
+* ``goal_range=(lo, hi)`` (m, not (0, 0)): each episode's destination is drawn
+  among the junctions whose route distance from the start lies in the range (a
+  curriculum from near to far destinations sets it); (0, 0) keeps ``goal``.
+* ``round_trip=True``: reaching the destination does not end the episode; the
+  destination switches to the start's corner (and back, on and on, seed 001's
+  back and forth), paying ``goal_reward`` each time; ``info["legs"]`` counts the
+  destinations reached. The episode ends on a hit or after ``max_decisions``.
+* ``start="far_corner"``: the car starts by the far corner (node (3, 3), heading
+  west along the north street) and the destination is ``goal`` mirrored through
+  the town's centre (node (0, 0) by default): the corner start's trip the other way.
+
 Actions (seed 001 Table 4-1) turn a heading command: keep it, +20 degrees
 (right, as in the paper's table) or -20 degrees (left); a steering loop at the
 world's 20 Hz turns the car towards the command, and a PI loop holds the fixed
 ``speed``. A decision lasts ``decision_period``.
 
 Reward (seed 001 section 4.2): ``hit_reward`` on a hit, which ends the
-episode; ``goal_reward`` on reaching the destination (ends it too);
+episode; ``goal_reward`` on reaching the destination (ends it too, unless
+``round_trip``); reaching it is always judged by the straight-line distance;
 ``closer_reward`` when the distance fell during the decision, else
 ``farther_reward``; plus ``edge_reward`` within ``edge_margin`` of the map's
 edge. Mounting a curb (the car's centre leaving the road) and leaving the map
@@ -34,6 +56,7 @@ import numpy as np
 from mjdrive.checks import check_range
 from mjdrive.controllers import FollowerConfig, SpeedPID
 from mjdrive.roads import TownConfig, wrap_angle
+from mjdrive.roads.network import StreetGraph
 from mjdrive.scene import SceneConfig
 from mjdrive.sensors import SensorConfig, SensorRig
 from mjdrive.tasks.base import (
@@ -56,6 +79,13 @@ KEEP, RIGHT, LEFT = 0, 1, 2
 RAY_ACTIONS = ("keep heading", "turn right 20 deg", "turn left 20 deg")  # seed 001 Table 4-1: 0, +20, -20
 _TURN = {KEEP: 0.0, RIGHT: -1.0, LEFT: 1.0}  # sign of the heading change (+ = left, counter-clockwise)
 _CORNER_LANE = "street (0, 0)->(1, 0)"  # the corner start: heading east along the town's south edge
+_FAR_CORNER_LANE = "street (3, 3)->(2, 3)"  # the far corner's: heading west along the north edge
+_START_NODES = {"corner": (0, 0), "far_corner": (3, 3)}
+GUIDANCE_NAMES = {  # the observation's entries after the three beams, by RayConfig.guidance
+    "bearing": ("bearing", "distance"),
+    "route": ("route_bearing", "route_distance"),
+    "both": ("bearing", "distance", "route_bearing", "route_distance"),
+}
 
 
 @dataclass(frozen=True)
@@ -74,7 +104,8 @@ class RayConfig:
     steer_gain: float = 3.0             # CARLA steer per rad of heading error (19 of 20 deg in 1.2 s)
     max_heading_lead: float = np.radians(60.0)  # rad the command may lead the car's heading
     goal: tuple[int, int] = (3, 3)      # town node of the destination: the far corner
-    start: str = "corner"               # "corner": by node (0, 0), heading east; "anywhere": any street lane
+    start: str = "corner"               # "corner": by node (0, 0), heading east; "anywhere": any street lane;
+                                        # "far_corner": by node (3, 3), heading west, to the mirrored goal
     start_heading: float = 0.05         # rad: the start heading's spread about the lane's
     goal_radius: float = 8.0            # m from the destination that counts as reached
     max_decisions: int = 800            # 320 s
@@ -85,6 +116,13 @@ class RayConfig:
     ray_height: float = 0.5             # m: car bodies and cones
     curb_ray_height: float = 0.1        # m: below the curbs' 0.15 m
     max_distance: float = 400.0         # m: the distance input's upper bound
+    guidance: str = "bearing"           # "bearing": straight-line bearing and distance (seed 001);
+                                        # "route": to the shortest street route; "both"
+    route_ahead: float = 12.0           # m along the route of the point route_bearing points to
+    max_route_distance: float = 600.0   # m: the route distance input's upper bound
+    progress: str = "straight"          # closer/farther by the "straight" (seed 001) or "route" distance
+    goal_range: tuple[float, float] = (0.0, 0.0)  # m of route from the start to a drawn goal; (0, 0): goal
+    round_trip: bool = False            # on reaching the destination, head back to the start's corner
     scenery_seed: int = 0
     speed_control: FollowerConfig = field(default_factory=FollowerConfig)
 
@@ -102,8 +140,16 @@ class RayConfig:
         check_range("RayConfig.ray_range", self.ray_range, 1.0, 200.0, "m")
         check_range("RayConfig.ray_height", self.ray_height, 0.2, 1.5, "m")
         check_range("RayConfig.curb_ray_height", self.curb_ray_height, 0.02, 0.14, "m")
-        if self.start not in ("corner", "anywhere"):
-            raise ValueError(f"RayConfig.start must be 'corner' or 'anywhere', got {self.start!r}")
+        check_range("RayConfig.route_ahead", self.route_ahead, 0.0, 100.0, "m")
+        check_range("RayConfig.max_route_distance", self.max_route_distance, 1.0, 10_000.0, "m")
+        if self.start not in ("corner", "anywhere", "far_corner"):
+            raise ValueError(f"RayConfig.start must be 'corner', 'anywhere' or 'far_corner', got {self.start!r}")
+        if self.guidance not in GUIDANCE_NAMES:
+            raise ValueError(f"RayConfig.guidance must be one of {tuple(GUIDANCE_NAMES)}, got {self.guidance!r}")
+        if self.progress not in ("straight", "route"):
+            raise ValueError(f"RayConfig.progress must be 'straight' or 'route', got {self.progress!r}")
+        if (len(self.goal_range) != 2 or not 0.0 <= self.goal_range[0] <= self.goal_range[1] <= 10_000.0):
+            raise ValueError(f"RayConfig.goal_range must be (lo, hi) m with 0 <= lo <= hi, got {self.goal_range!r}")
         if len(self.goal) != 2 or any(not (0 <= g <= 3) for g in self.goal):
             raise ValueError(f"RayConfig.goal must be a town node (i, j) with i, j in [0, 3], got {self.goal!r}")
         self.speed_control.validate()
@@ -115,7 +161,7 @@ class RayTask(TaskBase):
     name = "rays"
     observation_key = OBSERVATION_KEY
     policy_keys = (OBSERVATION_KEY,)
-    info_keys = ("reason", "distance", "x", "y", "min_ray", "turn")
+    info_keys = ("reason", "distance", "x", "y", "min_ray", "turn", "route_distance", "legs")
     num_actions = len(RAY_ACTIONS)
 
     def __init__(self, config: RayConfig | None = None):
@@ -129,11 +175,17 @@ class RayTask(TaskBase):
         self.speed_pid = SpeedPID(cfg.speed_control)
         self.controls_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
         self.max_decisions = cfg.max_decisions
-        self.goal = np.array(cfg.goal, dtype=float) * TownConfig().pitch  # nodes sit at (i, j) x pitch
+        self.graph: StreetGraph = world.network.street_graph
+        self._set_goal(cfg.goal)
+        self._home = self._goal_index
         self._streets = [lane for lane in world.network.lanes if lane.name.startswith("street")]
-        self._corner_lane = next(lane for lane in self._streets if lane.name == _CORNER_LANE)
+        self._start_lanes = {"corner": next(lane for lane in self._streets if lane.name == _CORNER_LANE),
+                             "far_corner": next(lane for lane in self._streets if lane.name == _FAR_CORNER_LANE)}
         self._heading_command = 0.0
         self._distance = self._previous_distance = 0.0
+        self._route_distance = self._previous_route_distance = 0.0
+        self._reached = self._closer = False
+        self.legs = 0
         self._turn = 0.0
         self._hit = self._off_road = False
         self._off_map = False
@@ -143,18 +195,23 @@ class RayTask(TaskBase):
     @classmethod
     def policy_specs(cls, config: RayConfig) -> dict[str, ObservationSpec]:
         r = config.ray_range
-        return {OBSERVATION_KEY: ObservationSpec(("ray_centre", "ray_left", "ray_right", "bearing", "distance"),
-                                                 (0.0, 0.0, 0.0, -np.pi, 0.0), (r, r, r, np.pi, config.max_distance))}
+        bounds = {"bearing": (-np.pi, np.pi), "distance": (0.0, config.max_distance),
+                  "route_bearing": (-np.pi, np.pi), "route_distance": (0.0, config.max_route_distance)}
+        names = GUIDANCE_NAMES[config.guidance]
+        return {OBSERVATION_KEY: ObservationSpec(("ray_centre", "ray_left", "ray_right", *names),
+                                                 (0.0, 0.0, 0.0, *(bounds[n][0] for n in names)),
+                                                 (r, r, r, *(bounds[n][1] for n in names)))}
 
     # --- episodes ---------------------------------------------------------------------
 
     def begin_episode(self, rng: np.random.Generator, route: int | None) -> None:
-        """At the town's first corner (or anywhere, see ``config.start``), obstacles drawn from ``rng``."""
+        """At the town's first corner (or anywhere, see ``config.start``), obstacles drawn from ``rng``
+        (then the destination, where ``config.goal_range`` draws it)."""
         reject_route(self, route)
         cfg, world = self.config, self.world
         world.reset(0)
-        if cfg.start == "corner":
-            lane = self._corner_lane
+        if cfg.start in self._start_lanes:
+            lane = self._start_lanes[cfg.start]
             s = rng.uniform(0.0, 10.0)
         else:
             lane = self._streets[rng.integers(len(self._streets))]
@@ -166,7 +223,39 @@ class RayTask(TaskBase):
         self._place_obstacles(rng, np.array([x, y]))
         self.speed_pid.reset()
         self._heading_command = yaw
+        self._choose_goal(rng, np.array([x, y]))
         self._distance = self._goal_distance()
+        self._route_distance = self._goal_route()[1]
+        self._reached = False
+        self.legs = 0
+
+    def _set_goal(self, node) -> None:
+        self._goal_index = self.graph.index(node)
+        self.goal = np.array(node, dtype=float) * TownConfig().pitch  # nodes sit at (i, j) x pitch
+
+    def _choose_goal(self, rng: np.random.Generator, start: np.ndarray) -> None:
+        """The episode's destination and, for a round trip, its other end (the start's corner)."""
+        cfg, graph = self.config, self.graph
+        goal = cfg.goal
+        if cfg.start == "far_corner":
+            top = graph.centres.max(axis=0) / TownConfig().pitch
+            goal = (round(top[0]) - goal[0], round(top[1]) - goal[1])
+        if cfg.start in _START_NODES:
+            home = graph.index(_START_NODES[cfg.start])
+        else:
+            home = int(np.argmin(np.hypot(*(graph.centres - start).T)))  # the junction nearest the start
+        if cfg.goal_range != (0.0, 0.0):
+            lo, hi = cfg.goal_range
+            distances = np.array([graph.route(start, g)[1] for g in range(len(graph.nodes))])
+            within = np.flatnonzero((distances >= lo) & (distances <= hi))
+            if len(within):
+                goal = graph.nodes[int(rng.choice(within))]
+            else:  # none in range: the junction whose distance is nearest to it
+                goal = graph.nodes[int(np.argmin(np.maximum(lo - distances, distances - hi)))]
+        self._set_goal(goal)
+        if home == self._goal_index:  # a round trip needs two ends: then the junction farthest by route
+            home = int(np.argmax(graph.distance[:, self._goal_index]))
+        self._home = home
 
     def _place_obstacles(self, rng, start: np.ndarray) -> None:
         """Parked cars at the curb side of random street lanes, cones anywhere across them."""
@@ -205,10 +294,29 @@ class RayTask(TaskBase):
         return self._hit or self._off_road
 
     def measure(self) -> None:
-        """The distance to the destination (and the last one), the car's position and whether it left the map."""
+        """The distances to the destination (and the last ones), the car's position and whether it left
+        the map; on a round trip, a destination reached gives way to the other end."""
+        cfg = self.config
         self._previous_distance, self._distance = self._distance, self._goal_distance()
+        self._previous_route_distance, self._route_distance = self._route_distance, self._goal_route()[1]
         self._x, self._y, _ = self.world.car.pose(self.world.data)
         self._off_map = not self._inside(self._x, self._y, 0.0)
+        self._reached = self._distance <= cfg.goal_radius
+        self._closer = self._progress_made()  # on a round trip, judged on the leg just finished
+        if not self._reached or self._hit or self._off_road:
+            return
+        self.legs += 1
+        if cfg.round_trip and not self._off_map:
+            here = self._goal_index
+            self._set_goal(self.graph.nodes[self._home])
+            self._home = here
+            self._distance = self._previous_distance = self._goal_distance()
+            self._route_distance = self._previous_route_distance = self._goal_route()[1]
+
+    def _progress_made(self) -> bool:
+        if self.config.progress == "route":
+            return self._route_distance < self._previous_route_distance
+        return self._distance < self._previous_distance
 
     def end_reason(self) -> int:
         if self._hit:
@@ -217,7 +325,7 @@ class RayTask(TaskBase):
             return LEFT_MAP
         if self._off_road:
             return OFF_ROAD
-        return COMPLETED if self._distance <= self.config.goal_radius else RUNNING
+        return COMPLETED if self._reached and not self.config.round_trip else RUNNING
 
     def reward(self, reason: int) -> tuple[float, dict[str, float]]:
         """Seed 001 section 4.2."""
@@ -225,14 +333,14 @@ class RayTask(TaskBase):
         hit = self._hit or self._off_road
         return summed({
             "hit": cfg.hit_reward * float(hit or self._off_map),
-            "goal": cfg.goal_reward * float(self._distance <= cfg.goal_radius and not hit),
-            "progress": cfg.closer_reward if self._distance < self._previous_distance else cfg.farther_reward,
+            "goal": cfg.goal_reward * float(self._reached and not hit),
+            "progress": cfg.closer_reward if self._closer else cfg.farther_reward,
             "edge": cfg.edge_reward * float(not self._inside(self._x, self._y, cfg.edge_margin)),
         })
 
     def info(self) -> dict[str, float]:
         return {"distance": self._distance, "x": float(self._x), "y": float(self._y), "min_ray": self._min_ray,
-                "turn": self._turn}
+                "turn": self._turn, "route_distance": self._route_distance, "legs": float(self.legs)}
 
     # --- control and sensing ------------------------------------------------------------
 
@@ -252,18 +360,29 @@ class RayTask(TaskBase):
     def _goal_distance(self) -> float:
         return float(np.linalg.norm(self.world.car.pose(self.world.data)[:2] - self.goal))
 
+    def _goal_route(self) -> tuple[np.ndarray, float]:
+        """The point ``route_ahead`` m along the shortest street route to the destination, and the
+        route's remaining length (m)."""
+        point, distance, _ = self.graph.route(self.world.car.pose(self.world.data)[:2], self._goal_index,
+                                              self.config.route_ahead)
+        return point, distance
+
     def _inside(self, x: float, y: float, margin: float) -> bool:
         xmin, ymin, xmax, ymax = self.world.network.layout.extent
         return xmin + margin <= x <= xmax - margin and ymin + margin <= y <= ymax - margin
 
     def observe(self) -> dict[str, np.ndarray]:
-        """The three beams (m), the bearing (rad, + = left) and the distance (m) to the destination."""
+        """The three beams (m), the bearing (rad, + = left) and the distance (m) to the destination
+        (or to the route's look-ahead point and along the route, see ``config.guidance``)."""
         world = self.world
         x, y, yaw = world.car.pose(world.data)
         dx, dy = self.goal - np.array([x, y])
         values = dict(zip(("ray_centre", "ray_left", "ray_right"), self.rig.rays()))
         values["bearing"] = float(wrap_angle(np.arctan2(dy, dx) - yaw))
         values["distance"] = float(np.hypot(dx, dy))
+        if self.config.guidance != "bearing":
+            point, values["route_distance"] = self._goal_route()
+            values["route_bearing"] = float(wrap_angle(np.arctan2(point[1] - y, point[0] - x) - yaw))
         observation = observation_vector(self.observation_specs[OBSERVATION_KEY], values)
         self._min_ray = float(observation[:3].min())
         return {OBSERVATION_KEY: observation}

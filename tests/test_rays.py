@@ -1,0 +1,191 @@
+"""Seed 001's ray task's options: route guidance, route progress, goal ranges, round trips, the far corner.
+
+The town's junctions sit at (i, j) x 70 m; street lanes run 1.75 m right of the centre lines.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from agents.learner.policies import load_actor
+from agents.registry import REGISTRY
+from mjdrive.roads import make_town
+from mjdrive.tasks import RayConfig, make_task
+from mjdrive.tasks.base import COMPLETED, RUNNING
+from mjdrive.tasks.rays import KEEP, OBSERVATION_KEY, RayTask
+
+ROUTE = RayConfig(parked_cars=0, cones=0, guidance="route", progress="route", goal=(2, 1))
+
+
+@pytest.fixture(scope="module")
+def graph():
+    return make_town().street_graph
+
+
+@pytest.fixture(scope="module")
+def route_task():
+    task = make_task("rays", ROUTE)
+    yield task
+    task.close()
+
+
+def place(task: RayTask, x: float, y: float, yaw: float) -> None:
+    """Put the car at (x, y) heading ``yaw`` at the task's speed, the heading command on it and the
+    task's last distances taken there (so that the next step's progress is judged from here)."""
+    world = task.world
+    world.car.place(world.data, x, y, yaw, task.config.speed)
+    task._heading_command = yaw
+    task._distance, task._route_distance = task._goal_distance(), task._goal_route()[1]
+
+
+def test_street_routes_are_the_grids_shortest_paths(graph):
+    goal = graph.index((3, 3))
+    assert len(graph.nodes) == 16 and len(graph.edges) == 24
+    assert graph.distance[graph.index((0, 0)), goal] == pytest.approx(420.0)
+    # 30 m along the south street from (0, 0), in its eastbound lane: 40 m to (1, 0), then 2 + 3 streets.
+    _, distance, first = graph.route([30.0, -1.75], goal)
+    assert distance == pytest.approx(40.0 + 5 * 70.0) and graph.nodes[first] == (1, 0)
+    # Never shorter than the straight line (less the offset from the centre line), on every street.
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        edge = rng.integers(len(graph.edges))
+        a, b = graph.centres[graph.edges[edge]]
+        offset = rng.uniform(-1.75, 1.75)
+        normal = np.array([-(b - a)[1], (b - a)[0]]) / 70.0
+        xy = a + rng.uniform(0.0, 1.0) * (b - a) + offset * normal
+        g = rng.integers(len(graph.nodes))
+        straight = np.hypot(*(graph.centres[g] - xy))
+        assert graph.route(xy, g)[1] >= straight - abs(offset) - 1e-9
+
+
+def test_the_route_look_ahead_follows_the_street_and_turns_at_the_junction(graph):
+    goal = graph.index((2, 1))  # (140, 70): east along the south street, then left (north) at (2, 0)
+    point, distance, _ = graph.route([100.0, -1.75], goal, ahead=12.0)
+    assert point == pytest.approx([112.0, 0.0]) and distance == pytest.approx(40.0 + 70.0)
+    point, distance, _ = graph.route([135.0, -1.75], goal, ahead=12.0)  # 5 m before the junction
+    assert point == pytest.approx([140.0, 7.0]) and distance == pytest.approx(75.0)
+    point, distance, _ = graph.route([135.0, -1.75], goal, ahead=200.0)  # past the goal: the goal
+    assert point == pytest.approx([140.0, 70.0])
+
+
+def test_route_bearing_and_distance_observed(route_task):
+    task = route_task
+    task.reset(0)
+    spec = task.observation_specs[OBSERVATION_KEY]
+    assert spec.names == ("ray_centre", "ray_left", "ray_right", "route_bearing", "route_distance")
+    place(task, 100.0, -1.75, 0.0)  # heading east on the south street, the route straight on
+    _, _, _, bearing, distance = task.observe()[OBSERVATION_KEY]
+    assert bearing == pytest.approx(np.arctan2(1.75, 12.0), abs=1e-3)  # a little left, onto the centre line
+    assert distance == pytest.approx(110.0, abs=1e-3)
+    straight = np.hypot(140.0 - 100.0, 70.0 + 1.75)
+    assert distance >= straight  # the straight-line bearing would point 62 degrees left, into the block
+    place(task, 135.0, -1.75, 0.0)  # 5 m before the junction where the route turns left
+    _, _, _, bearing, distance = task.observe()[OBSERVATION_KEY]
+    assert bearing == pytest.approx(np.arctan2(7.0 + 1.75, 5.0), abs=1e-3)  # 60 degrees left
+    assert distance == pytest.approx(75.0, abs=1e-3)
+    place(task, 100.0, 1.75, np.pi)  # westbound, away from the route: it lies behind the car
+    assert abs(task.observe()[OBSERVATION_KEY][3]) > np.radians(160)
+
+
+def test_observation_names_say_the_guidance():
+    names = {g: RayTask.policy_specs(RayConfig(guidance=g))[OBSERVATION_KEY].names[3:]
+             for g in ("bearing", "route", "both")}
+    assert names == {"bearing": ("bearing", "distance"), "route": ("route_bearing", "route_distance"),
+                     "both": ("bearing", "distance", "route_bearing", "route_distance")}
+    with pytest.raises(ValueError, match="RayConfig.guidance"):
+        RayConfig(guidance="gps").validate()
+    with pytest.raises(ValueError, match="RayConfig.progress"):
+        RayConfig(progress="manhattan").validate()
+    # The shipped policy was trained with the straight-line bearing, and still loads as such.
+    _, policy = load_actor(REGISTRY["rays"].shipped, "rays")
+    assert policy.observation_names[3:] == ["bearing", "distance"]
+
+
+def test_route_progress_pays_driving_along_the_route_and_charges_the_other_way(route_task):
+    task, cfg = route_task, route_task.config
+    task.reset(0)
+    place(task, 90.0, -1.75, 0.0)  # eastbound, towards (2, 0) where the route turns
+    for _ in range(3):
+        result = task.step(KEEP)
+        assert result.reward_terms["progress"] == cfg.closer_reward and result.info["reason"] == RUNNING
+    assert result.info["route_distance"] < 120.0 - 3 * 0.4 * cfg.speed * 0.8
+    place(task, 90.0, 1.75, np.pi)  # westbound: away from the route's next junction
+    for _ in range(3):
+        result = task.step(KEEP)
+        assert result.reward_terms["progress"] == cfg.farther_reward and result.info["reason"] == RUNNING
+
+
+def test_goal_range_draws_the_destination_by_route_distance():
+    task = make_task("rays", replace(ROUTE, goal_range=(110.0, 135.0)))
+    try:
+        goals = set()
+        for seed in range(8):
+            task.reset(seed)  # from 8-18 m along the south street: (2, 0) and (1, 1) are 122-132 m away
+            goals.add(tuple(task.goal))
+            assert 110.0 <= task.observe()[OBSERVATION_KEY][4] <= 135.0
+        assert goals == {(140.0, 0.0), (70.0, 70.0)}
+    finally:
+        task.close()
+
+
+def test_a_round_trip_switches_the_destination_back_and_forth():
+    cfg = RayConfig(parked_cars=0, cones=0, goal=(1, 0), round_trip=True, guidance="both", max_decisions=50)
+    task = make_task("rays", cfg)
+    try:
+        task.reset(0)
+        place(task, 64.0, -1.75, 0.0)  # 6 m from the destination (70, 0)
+        result = task.step(KEEP)
+        assert result.reward_terms["goal"] == cfg.goal_reward and not result.terminated
+        assert result.info["legs"] == 1 and list(task.goal) == [0.0, 0.0]  # now back to the start corner
+        assert result.info["distance"] > 60.0
+        assert result.observations[OBSERVATION_KEY][4] == pytest.approx(result.info["distance"], abs=1e-3)
+        assert result.observations[OBSERVATION_KEY][6] == pytest.approx(result.info["route_distance"], abs=1e-3)
+        result = task.step(KEEP)  # still heading east, away from the new destination
+        assert result.reward_terms["goal"] == 0.0 and result.reward_terms["progress"] == cfg.farther_reward
+        place(task, 6.0, 1.75, np.pi)  # by the start corner, westbound
+        result = task.step(KEEP)
+        assert result.info["legs"] == 2 and list(task.goal) == [70.0, 0.0] and result.info["reason"] == RUNNING
+        task.reset(1)
+        assert task.legs == 0 and list(task.goal) == [70.0, 0.0]
+    finally:
+        task.close()
+    # Without a round trip, reaching the destination ends the episode as before.
+    task = make_task("rays", replace(cfg, round_trip=False))
+    try:
+        task.reset(0)
+        place(task, 64.0, -1.75, 0.0)
+        result = task.step(KEEP)
+        assert result.terminated and result.info["reason"] == COMPLETED and result.info["legs"] == 1
+    finally:
+        task.close()
+
+
+def test_the_far_corner_start_drives_the_trip_the_other_way():
+    task = make_task("rays", RayConfig(parked_cars=0, cones=0, start="far_corner", guidance="both"))
+    try:
+        observation = task.reset(0)[OBSERVATION_KEY]
+        x, y, yaw = task.world.car.pose(task.world.data)
+        assert 190.0 < x < 203.0 and y == pytest.approx(211.75, abs=0.1) and abs(abs(yaw) - np.pi) < 0.1
+        assert list(task.goal) == [0.0, 0.0]
+        assert observation[6] == pytest.approx(x - 140.0 + 5 * 70.0, abs=0.1)  # route: west, then south
+        assert abs(observation[5]) < 0.2  # straight on along the north street
+    finally:
+        task.close()
+
+
+def test_an_evaluation_runs_from_the_far_corner_on_request_and_refuses_to_change_a_policys_inputs():
+    import argparse
+
+    from agents.evaluation.commands import load_policy
+
+    record = REGISTRY["rays"]
+    shipped = load_policy(record, argparse.Namespace(random=False, checkpoint=None, task_overrides=[]))
+    assert shipped.config.start == "corner"  # trained from anywhere, evaluated from its corner
+    far = load_policy(record, argparse.Namespace(random=False, checkpoint=None,
+                                                 task_overrides=["task.start=far_corner"]))
+    assert far.config.start == "far_corner" and far.config.guidance == shipped.config.guidance
+    with pytest.raises(ValueError, match="changes the inputs"):  # the shipped policy reads the straight bearing
+        load_policy(record, argparse.Namespace(random=False, checkpoint=None, task_overrides=["task.guidance=route"]))
+    with pytest.raises(ValueError, match="task.KEY=VALUE"):
+        load_policy(record, argparse.Namespace(random=False, checkpoint=None, task_overrides=["dqn.lr=1"]))
