@@ -156,8 +156,10 @@ def test_the_command_names_the_next_junctions_turn_from_20_m_before_it_until_thr
         assert at(first_out + 4.0) == "follow_lane"
         assert at(left_in - 10.0) == "turn_left" and at(left_out - 4.0) == "turn_left"
         assert at(left_out + 25.0) == "follow_lane"
-        command_at(left_in)
-        assert task.observe()[COMMAND_KEY].tolist() == [0, 1, 0, 0]
+        task.reset(0, route=0)
+        for s in np.arange(0.0, left_in, 2.0):  # back to the left turn, 2 m at a time again
+            command_at(s)
+        assert task.observe()[COMMAND_KEY].tolist() == [0, 1, 0, 0]  # turn left, one-hot
     finally:
         task.close()
 
