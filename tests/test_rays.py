@@ -36,7 +36,8 @@ def place(task: RayTask, x: float, y: float, yaw: float) -> None:
     world = task.world
     world.car.place(world.data, x, y, yaw, task.config.speed)
     task._heading_command = yaw
-    task._distance, task._route_distance = task._goal_distance(), task._goal_route()[1]
+    task._distance = task._goal_distance()
+    task._update_route()
 
 
 def test_street_routes_are_the_grids_shortest_paths(graph):

@@ -39,6 +39,7 @@ import numpy as np
 
 from mjdrive.checks import check_range
 from mjdrive.controllers import FollowerConfig, SpeedPID
+from mjdrive.roads import wrap_angle
 from mjdrive.roads.town import STRAIGHT_ROUTES
 from mjdrive.scene import SceneConfig
 from mjdrive.semantics import SemanticClass
@@ -157,7 +158,7 @@ def junction_commands(route) -> list[tuple[float, float, int]]:
         if not lane.name.startswith("node"):
             continue
         headings = lane.path.heading(np.array([0.0, lane.length]))
-        turn = float(np.angle(np.exp(1j * (headings[1] - headings[0]))))  # rad, + = left
+        turn = float(wrap_angle(headings[1] - headings[0]))  # rad, + = left
         manoeuvre = TURN_LEFT if turn > np.pi / 4 else TURN_RIGHT if turn < -np.pi / 4 else GO_STRAIGHT
         junctions.append((float(start), float(start + lane.length), manoeuvre))
     return junctions

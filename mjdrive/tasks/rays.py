@@ -184,6 +184,7 @@ class RayTask(TaskBase):
         self._heading_command = 0.0
         self._distance = self._previous_distance = 0.0
         self._route_distance = self._previous_route_distance = 0.0
+        self._route_point = np.zeros(2)
         self._reached = self._closer = False
         self.legs = 0
         self._turn = 0.0
@@ -225,7 +226,7 @@ class RayTask(TaskBase):
         self._heading_command = yaw
         self._choose_goal(rng, np.array([x, y]))
         self._distance = self._goal_distance()
-        self._route_distance = self._goal_route()[1]
+        self._update_route()
         self._reached = False
         self.legs = 0
 
@@ -298,7 +299,8 @@ class RayTask(TaskBase):
         the map; on a round trip, a destination reached gives way to the other end."""
         cfg = self.config
         self._previous_distance, self._distance = self._distance, self._goal_distance()
-        self._previous_route_distance, self._route_distance = self._route_distance, self._goal_route()[1]
+        self._previous_route_distance = self._route_distance
+        self._update_route()
         self._x, self._y, _ = self.world.car.pose(self.world.data)
         self._off_map = not self._inside(self._x, self._y, 0.0)
         self._reached = self._distance <= cfg.goal_radius
@@ -311,7 +313,8 @@ class RayTask(TaskBase):
             self._set_goal(self.graph.nodes[self._home])
             self._home = here
             self._distance = self._previous_distance = self._goal_distance()
-            self._route_distance = self._previous_route_distance = self._goal_route()[1]
+            self._update_route()
+            self._previous_route_distance = self._route_distance
 
     def _progress_made(self) -> bool:
         if self.config.progress == "route":
@@ -360,12 +363,12 @@ class RayTask(TaskBase):
     def _goal_distance(self) -> float:
         return float(np.linalg.norm(self.world.car.pose(self.world.data)[:2] - self.goal))
 
-    def _goal_route(self) -> tuple[np.ndarray, float]:
+    def _update_route(self) -> None:
         """The point ``route_ahead`` m along the shortest street route to the destination, and the
-        route's remaining length (m)."""
-        point, distance, _ = self.graph.route(self.world.car.pose(self.world.data)[:2], self._goal_index,
-                                              self.config.route_ahead)
-        return point, distance
+        route's remaining length (m), from where the car is now; observe() reads them, so that a
+        decision queries the street graph once."""
+        self._route_point, self._route_distance, _ = self.graph.route(
+            self.world.car.pose(self.world.data)[:2], self._goal_index, self.config.route_ahead)
 
     def _inside(self, x: float, y: float, margin: float) -> bool:
         xmin, ymin, xmax, ymax = self.world.network.layout.extent
@@ -381,7 +384,7 @@ class RayTask(TaskBase):
         values["bearing"] = float(wrap_angle(np.arctan2(dy, dx) - yaw))
         values["distance"] = float(np.hypot(dx, dy))
         if self.config.guidance != "bearing":
-            point, values["route_distance"] = self._goal_route()
+            point, values["route_distance"] = self._route_point, self._route_distance
             values["route_bearing"] = float(wrap_angle(np.arctan2(point[1] - y, point[0] - x) - yaw))
         observation = observation_vector(self.observation_specs[OBSERVATION_KEY], values)
         self._min_ray = float(observation[:3].min())
