@@ -4,12 +4,25 @@
 task instances (each its own MuJoCo world) in turn. On a 2-core machine one
 process with several worlds beats several processes; on bigger machines
 ``ParallelEnv`` serves copies built by the picklable :class:`TaskFactory`.
+``num_worlds=None`` gives one world with no batch dimension (``batch_size=[]``),
+as torchrl's ``GymEnv`` has it, for code that expects an unbatched env
+(``TaskEnv.register_gym``, ``check_env_specs`` on single steps).
 
 Keys: one observation per task key (``braking_observation``,
 ``driving_observation``, ``highway_observation`` and ``leader``, ``pixels`` (uint8
-images) ...), ``action`` (an index into the task's actions),
+images) ...), ``action`` (an index into the task's actions, or the CARLA controls
+(throttle, steer, brake) of a task in ``action_mode="continuous"``),
 ``reward``, ``done``/``terminated``/``truncated``, and ``info`` (what each
-step did: ``reason``, speed, d, ... as floats) for evaluation.
+step did: ``reason``, speed, d, ... as floats) for evaluation. torchrl has no
+info dictionary beside the tensordict, so ``info`` is an entry of the output,
+apart from the policy's inputs: a policy reads ``task.policy_keys`` and the
+replay buffer drops ``info``; torchrl's bridge to gymnasium moves it to
+gymnasium's info dictionary, out of the observation:
+``TaskEnv.register_gym(id, factory=TaskFactory(task), num_worlds=None, info_keys=[INFO_KEY])``
+(mjdrive's own ids, :mod:`mjdrive.gym_envs`, also pass gymnasium's ``check_env``).
+With ``chase_view=(width, height)`` each step also renders the chase camera into
+``chase_view`` ((height, width, 3) uint8 RGB), which torchrl's ``VideoRecorder``
+(``in_keys=["chase_view"]``) films for any policy.
 
 Beside torchrl's API: :meth:`TaskEnv.plan_episodes` gives the seeds of the
 next episodes (so an evaluation split over processes replays the same ones),
@@ -29,8 +42,13 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from mjdrive.render import CameraView
+from mjdrive.scene import CHASE_CAMERA
 from mjdrive.tasks import make_task
 from mjdrive.tasks.base import ImageSpec
+
+CHASE_VIEW_KEY = "chase_view"
+INFO_KEY = "info"
 
 
 @dataclass(frozen=True)
@@ -55,28 +73,54 @@ class TaskEnv(EnvBase):
     the end of its plan is at -1.
     """
 
-    def __init__(self, factory: TaskFactory, num_worlds: int = 1, seed: int = 0):
-        if not (isinstance(num_worlds, int) and 1 <= num_worlds <= 64):
-            raise ValueError(f"num_worlds must be an integer in [1, 64], got {num_worlds!r}")
-        super().__init__(batch_size=torch.Size([num_worlds]), device="cpu")
-        self.tasks = [factory() for _ in range(num_worlds)]
+    def __init__(self, factory: TaskFactory, num_worlds: int | None = 1, seed: int = 0,
+                 chase_view: tuple[int, int] | None = None):
+        if num_worlds is not None and not (isinstance(num_worlds, int) and 1 <= num_worlds <= 64):
+            raise ValueError(f"num_worlds must be None (one unbatched world) or an integer in [1, 64], "
+                             f"got {num_worlds!r}")
+        self.batched = num_worlds is not None
+        n = num_worlds if self.batched else 1
+        super().__init__(batch_size=torch.Size([n] if self.batched else []), device="cpu")
+        self.tasks = [factory() for _ in range(n)]
         first = self.tasks[0]
         self.info_keys = tuple(first.info_keys)
+        self._cameras = self._chase_cameras(chase_view)
         self._make_specs(first)
         self._rng = np.random.default_rng(seed)
-        self._last = {key: np.zeros((num_worlds, *spec.shape), _dtype_of(spec))
+        self._last = {key: np.zeros((n, *spec.shape), _dtype_of(spec))
                       for key, spec in first.observation_specs.items()}
-        self._routes: list[int | None] = [None] * num_worlds
+        if self._cameras:
+            width, height = chase_view
+            self._last[CHASE_VIEW_KEY] = np.zeros((n, height, width, 3), np.uint8)
+        self._routes: list[int | None] = [None] * n
         self._plan: list[int] | None = None
         self._resets = 0
-        self.episode_index = [-1] * num_worlds
+        self.episode_index = [-1] * n
+
+    def _chase_cameras(self, chase_view: tuple[int, int] | None) -> list[CameraView]:
+        """One chase camera per world (each its own OpenGL context), or none."""
+        if chase_view is None:
+            return []
+        if not (isinstance(chase_view, (tuple, list)) and len(chase_view) == 2
+                and all(isinstance(v, int) and 16 <= v <= 4096 for v in chase_view)):
+            raise ValueError(f"chase_view must be None or (width, height) in pixels, each an integer in "
+                             f"[16, 4096], got {chase_view!r}")
+        width, height = chase_view
+        return [CameraView(task.world.model, width, height, CHASE_CAMERA) for task in self.tasks]
 
     def _make_specs(self, task) -> None:
         b = self.batch_size
         observations = {key: _torch_spec(spec, b) for key, spec in task.observation_specs.items()}
+        if self._cameras:
+            height, width = self._cameras[0].height, self._cameras[0].width
+            observations[CHASE_VIEW_KEY] = Bounded(low=0, high=255, shape=(*b, height, width, 3), dtype=torch.uint8)
         info = Composite({k: Unbounded(shape=b, dtype=torch.float32) for k in self.info_keys}, shape=b)
-        self.observation_spec = Composite(**observations, info=info, shape=b)
-        self.action_spec = Categorical(task.num_actions, shape=b, dtype=torch.int64)
+        self.observation_spec = Composite(**observations, **{INFO_KEY: info}, shape=b)
+        controls = getattr(task, "control_spec", None)  # a task in action_mode="continuous"
+        if controls is None:
+            self.action_spec = Categorical(task.num_actions, shape=b, dtype=torch.int64)
+        else:
+            self.action_spec = _torch_spec(controls, b)
         self.reward_spec = Unbounded(shape=(*b, 1), dtype=torch.float32)
         self.done_spec = Composite(
             done=Categorical(2, shape=(*b, 1), dtype=torch.bool),
@@ -124,12 +168,10 @@ class TaskEnv(EnvBase):
             observations = self.tasks[i].reset(seed, route=self._routes[i])
             for key, value in observations.items():
                 self._last[key][i] = value
-        false = torch.zeros((n, 1), dtype=torch.bool)
-        out = {key: torch.from_numpy(value.copy()) for key, value in self._last.items()}
-        info = {k: torch.zeros(n) for k in self.info_keys}
-        return TensorDict({**out, "info": TensorDict(info, batch_size=[n]),
-                           "done": false, "terminated": false.clone(), "truncated": false.clone()},
-                          batch_size=self.batch_size)
+            self._film(i)
+        false = np.zeros((n, 1), dtype=bool)
+        info = {k: np.zeros(n, np.float32) for k in self.info_keys}
+        return self._output(info, done={"done": false, "terminated": false, "truncated": false})
 
     def _next_seed(self, world: int) -> int:
         """The seed of ``world``'s next episode, and its index in :attr:`episode_index`."""
@@ -145,29 +187,52 @@ class TaskEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         n = len(self.tasks)
-        actions = tensordict.get("action").reshape(n).tolist()
+        actions = self._actions(tensordict.get("action"))
         reward = np.zeros((n, 1), np.float32)
         terminated = np.zeros((n, 1), bool)
         truncated = np.zeros((n, 1), bool)
         info = {k: np.zeros(n, np.float32) for k in self.info_keys}
         for i, (task, action) in enumerate(zip(self.tasks, actions)):
-            result = task.step(int(action))
+            result = task.step(action)
             for key, value in result.observations.items():
                 self._last[key][i] = value
+            self._film(i)
             reward[i, 0], terminated[i, 0], truncated[i, 0] = result.reward, result.terminated, result.truncated
             for k in self.info_keys:
                 info[k][i] = result.info[k]
-        out = {key: torch.from_numpy(value.copy()) for key, value in self._last.items()}
-        return TensorDict({
-            **out,
-            "info": TensorDict({k: torch.from_numpy(v) for k, v in info.items()}, batch_size=[n]),
-            "reward": torch.from_numpy(reward),
-            "terminated": torch.from_numpy(terminated),
-            "truncated": torch.from_numpy(truncated),
-            "done": torch.from_numpy(terminated | truncated),
-        }, batch_size=self.batch_size)
+        return self._output(info, reward=reward,
+                            done={"done": terminated | truncated, "terminated": terminated, "truncated": truncated})
+
+    def _actions(self, action: torch.Tensor) -> list:
+        """One action per world: an int index, or a float32 (3,) array of CARLA controls."""
+        n = len(self.tasks)
+        if isinstance(self.action_spec, Categorical):
+            return [int(a) for a in action.reshape(n).tolist()]
+        return list(action.reshape(n, -1).to(torch.float32).numpy())
+
+    def _film(self, world: int) -> None:
+        if self._cameras:
+            self._last[CHASE_VIEW_KEY][world] = self._cameras[world].render(self.tasks[world].world.data)
+
+    def _output(self, info: dict[str, np.ndarray], reward: np.ndarray | None = None,
+                done: dict[str, np.ndarray] | None = None) -> TensorDict:
+        """The tensordict of the worlds' latest observations, ``info`` and the given reward and done
+        flags, each (n, ...) here; without a batch dimension when the env is unbatched."""
+        def out(array: np.ndarray) -> torch.Tensor:
+            tensor = torch.from_numpy(array.copy())
+            return tensor if self.batched else tensor[0]
+
+        entries = {key: out(value) for key, value in self._last.items()}
+        entries[INFO_KEY] = TensorDict({k: out(v) for k, v in info.items()}, batch_size=self.batch_size)
+        if reward is not None:
+            entries["reward"] = out(reward)
+        entries.update({key: out(value) for key, value in (done or {}).items()})
+        return TensorDict(entries, batch_size=self.batch_size)
 
     def close(self, *, raise_if_closed: bool = True) -> None:
+        for camera in getattr(self, "_cameras", []):
+            camera.close()
+        self._cameras = []
         for task in getattr(self, "tasks", []):
             task.close()
         self.tasks = []
@@ -188,8 +253,10 @@ def _torch_spec(spec, batch: torch.Size) -> Bounded:
                    shape=(*batch, spec.size), dtype=torch.float32)
 
 
-def make_env(task: str, config=None, num_worlds: int = 1, seed: int = 0) -> TaskEnv:
-    """A seeded :class:`TaskEnv` of ``num_worlds`` worlds of task ``task``."""
-    env = TaskEnv(TaskFactory(task, config), num_worlds, seed)
+def make_env(task: str, config=None, num_worlds: int | None = 1, seed: int = 0,
+             chase_view: tuple[int, int] | None = None) -> TaskEnv:
+    """A seeded :class:`TaskEnv` of ``num_worlds`` worlds of task ``task`` (None: one world, unbatched),
+    rendering the chase view into ``chase_view`` at (width, height) pixels when given."""
+    env = TaskEnv(TaskFactory(task, config), num_worlds, seed, chase_view)
     env.set_seed(seed)
     return env

@@ -63,7 +63,10 @@ class MjdriveEnv(gymnasium.Env):
       image (channels first, 0-255) and ``pixels_speed``, the ego speed (1,) in m/s, since
       one frame shows no speed.
 
-    Action: ``Discrete(num_actions)``, the task's action index.
+    Action: ``Discrete(num_actions)``, the task's action index; for the driving and pixel tasks
+    in ``action_mode="continuous"`` (``config={"action_mode": "continuous"}``), a float32 ``Box``
+    of CARLA's controls (throttle, steer, brake) in [0, 1] x [-1, 1] x [0, 1], steer negative
+    to the left.
 
     Reward, terminated, truncated: the task's. Truncation is the task's own time limit, so
     no ``TimeLimit`` wrapper is registered (``max_episode_steps`` is None).
@@ -94,7 +97,8 @@ class MjdriveEnv(gymnasium.Env):
             self.observation_space = _space(specs[self._keys[0]])
         else:
             self.observation_space = spaces.Dict({key: _space(specs[key]) for key in self._keys})
-        self.action_space = spaces.Discrete(self.task.num_actions)
+        controls = self.task.control_spec
+        self.action_space = spaces.Discrete(self.task.num_actions) if controls is None else _space(controls)
         decision_period = self.task.controls_per_decision * self.task.world.control_period  # s
         self.metadata = {**self.metadata, "render_fps": 1.0 / decision_period}
 
@@ -111,10 +115,12 @@ class MjdriveEnv(gymnasium.Env):
 
     def step(self, action):
         """One decision of the task. Returns (observation, reward, terminated, truncated, info)."""
-        if not self.action_space.contains(action):
-            raise ValueError(f"{self.task.name} action must be an integer in [0, {self.action_space.n - 1}], "
-                             f"got {action!r}")
-        result = self.task.step(int(action))
+        if isinstance(self.action_space, spaces.Discrete):
+            if not self.action_space.contains(action):
+                raise ValueError(f"{self.task.name} action must be an integer in [0, {self.action_space.n - 1}], "
+                                 f"got {action!r}")
+            action = int(action)
+        result = self.task.step(action)  # a continuous action is checked by the task, naming the control
         # numpy float64 (a Python float too): torchrl's GymWrapper reads an info value's dtype.
         info = {key: np.float64(result.info[key]) for key in self.task.info_keys}
         return (self._observation(result.observations), float(result.reward),

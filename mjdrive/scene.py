@@ -22,7 +22,7 @@ from mjdrive.meshes import MeshBuilder
 from mjdrive.paths import CAR_XML, CONE_XML
 from mjdrive.roads import Disc, Layout, Rect, RoadNetwork, Strip
 from mjdrive.semantics import SemanticClass as C
-from mjdrive.vehicle import set_physics_options
+from mjdrive.vehicle import STATIC_SINK, set_physics_options
 
 EGO_PREFIX = "ego/"
 CHASE_CAMERA = "chase"
@@ -433,8 +433,24 @@ def add_cone(spec: mujoco.MjSpec, name: str) -> None:
     spec.attach(cone, frame=body.add_frame(), prefix=f"{name}/")
 
 
+def add_home_keyframe(spec: mujoco.MjSpec) -> None:
+    """Add keyframe ``home``: the ego at rest where the spec puts it, its tyres
+    ``STATIC_SINK`` into the ground so it neither drops nor bounces; every other
+    joint at ``qpos0``, velocities and controls zero (no throttle, no brake).
+
+    Compiles ``spec`` once to learn ``nq`` and where the ego's free joint sits.
+    """
+    model = spec.compile()
+    qpos = model.qpos0.copy()
+    qpos[model.jnt_qposadr[model.joint(EGO_PREFIX + "root").id] + 2] -= STATIC_SINK
+    spec.add_key(name="home", qpos=qpos.tolist())
+
+
 def scene_xml(name: str, config: SceneConfig | None = None) -> str:
-    """The standalone MJCF text of a named scene ('town' or 'highway') with the ego."""
+    """The standalone MJCF text of a named scene ('town' or 'highway') with the ego
+    and its ``home`` keyframe (:func:`add_home_keyframe`)."""
     from mjdrive.roads import make_network  # local: roads' registry is only needed here
 
-    return build_scene(make_network(name), config).to_xml()
+    spec = build_scene(make_network(name), config)
+    add_home_keyframe(spec)
+    return spec.to_xml()

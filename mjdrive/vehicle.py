@@ -4,10 +4,16 @@ The MJCF lives in ``assets/vehicles/car.xml`` (``mjdrive.paths.CAR_XML``); it ha
 free joint, so whoever places a car adds one, on ``chassis`` or on a wrapper body.
 Frames: x forward, y left, z up; positive yaw turns left. All units are SI.
 
+The asset is driven from ``data.ctrl`` alone (see its header comment): ``steer``, the
+bicycle-model angle in radians with POSITIVE = LEFT (the knuckles follow at Ackermann
+angles through joint equalities), ``throttle`` in [0, 1], and one damper brake per
+wheel, ``brake_front_left`` ... ``brake_rear_right``, in [0, 1].
+
 Controls follow CARLA: ``steer`` in [-1, 1] with NEGATIVE = LEFT, ``throttle`` and
-``brake`` in [0, 1]. :class:`Car` turns them into actuator controls (steering split
-by Ackermann geometry, drive torque through the differential) and brake torque
-(Coulomb friction on the wheel joints, ``model.dof_frictionloss``). Writing model
+``brake`` in [0, 1]. :class:`Car` writes the steering and throttle controls, and
+brakes as before with Coulomb friction on the wheel joints
+(``model.dof_frictionloss``), proportional to the pedal and holding the car still
+once stopped; it leaves the damper brakes at 0 (see :meth:`Car.apply`). Writing model
 fields is fine because mjdrive compiles one ``MjModel`` per world.
 
 Call :meth:`Car.apply` every control step, not once: the anti-lock limit on the
@@ -35,7 +41,8 @@ SOLVER = mujoco.mjtSolver.mjSOL_PGS
 
 # Brake torque at brake=1 (N m): front wheels MAX_BRAKE_TORQUE, rear wheels
 # REAR_BRAKE_RATIO of it: near each axle's lock limit when braking at 0.95 g on
-# a friction-1.0 road (the front carries 70 % of the weight then).
+# a friction-1.0 road (the front carries 70 % of the weight then). car.xml's
+# damper brakes have these as their forcerange (tests/test_vehicle.py checks).
 MAX_BRAKE_TORQUE = 1650.0
 REAR_BRAKE_RATIO = 0.36
 # Anti-lock: no wheel gets more brake torque than ABS_MARGIN * mu * load * radius,
@@ -161,8 +168,8 @@ class CarParams:
         wheelbase: front to rear axle distance (m).
         track: left to right wheel-centre distance (m).
         wheel_radius: tyre radius (m).
-        max_steer: bicycle-equivalent road-wheel angle at |steer| = 1 (rad); the
-            inner wheel then reaches its actuator ctrlrange limit.
+        max_steer: bicycle-model road-wheel angle at |steer| = 1 (rad): the upper
+            end of the ``steer`` actuator's ctrlrange.
         max_brake_torque: brake torque of each front wheel at brake = 1 (N m).
         mass: total mass of the car (kg).
         rear_brake_ratio: rear wheel brake torque as a fraction of the front's.
@@ -189,10 +196,8 @@ class CarParams:
         rear = np.array([_body_in_chassis(model, prefix, f"{w}_wheel") for w in WHEELS[2:]])
         wheelbase = float(front[:, 0].mean() - rear[:, 0].mean())
         track = float(front[0, 1] - front[1, 1])
-        steer = _id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, prefix + "steer_left")
-        # Inverse Ackermann: the bicycle angle whose inner wheel sits at the limit.
-        tan_inner = math.tan(float(model.actuator_ctrlrange[steer, 1]))
-        max_steer = math.atan(wheelbase * tan_inner / (wheelbase + 0.5 * track * tan_inner))
+        steer = _id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, prefix + "steer")
+        max_steer = float(model.actuator_ctrlrange[steer, 1])
         tyre = _id(model, mujoco.mjtObj.mjOBJ_GEOM, prefix + "rear_left_tyre")
         chassis = _id(model, mujoco.mjtObj.mjOBJ_BODY, prefix + "chassis")
         return cls(
@@ -283,10 +288,10 @@ class Car:
             return _id(model, kind, prefix + name)
 
         self.chassis_id = find(mujoco.mjtObj.mjOBJ_BODY, "chassis")
-        self._steer_act = np.array([find(mujoco.mjtObj.mjOBJ_ACTUATOR, "steer_left"),
-                                    find(mujoco.mjtObj.mjOBJ_ACTUATOR, "steer_right")])
-        self._drive_act = find(mujoco.mjtObj.mjOBJ_ACTUATOR, "drive")
-        self._act_adr = model.actuator_actadr[self._steer_act]
+        self._steer_act = find(mujoco.mjtObj.mjOBJ_ACTUATOR, "steer")
+        self._drive_act = find(mujoco.mjtObj.mjOBJ_ACTUATOR, "throttle")
+        self._brake_act = np.array([find(mujoco.mjtObj.mjOBJ_ACTUATOR, f"brake_{w}") for w in WHEELS])
+        self._act_adr = model.actuator_actadr[[self._steer_act]]
         self._act_adr = self._act_adr[self._act_adr >= 0]
         steer_joints = [find(mujoco.mjtObj.mjOBJ_JOINT, f"{w}_steer") for w in WHEELS[:2]]
         spin_joints = [find(mujoco.mjtObj.mjOBJ_JOINT, f"{w}_spin") for w in WHEELS]
@@ -316,16 +321,20 @@ class Car:
     def apply(self, data: mujoco.MjData, controls: Controls) -> None:
         """Write ``controls`` into ``data.ctrl`` and the brake into the model.
 
-        steer -> bicycle angle ``delta = -steer * max_steer`` (rad, + = left), split
-        into left/right knuckle targets by Ackermann geometry; throttle -> drive
-        ctrl in [0, 1]; brake -> ``model.dof_frictionloss`` of the four wheel dofs,
-        ``brake * params.brake_torques`` (N m) capped by :meth:`brake_limits`. The
-        brake writes the MjModel, which is safe because each world has its own model.
+        steer -> ``steer`` ctrl, the bicycle angle ``-steer * max_steer`` (rad, + = left),
+        which the asset's joint equalities split into Ackermann knuckle angles;
+        throttle -> ``throttle`` ctrl; brake -> ``model.dof_frictionloss`` of the four
+        wheel dofs, ``brake * params.brake_torques`` (N m) capped by
+        :meth:`brake_limits`: Coulomb friction, a constraint that holds a stopped
+        car. The asset's ``brake_*`` damper actuators (for plain MuJoCo users) stay
+        at ctrl 0: a clamped damper is explicit, and a wheel reaching zero speed
+        under its full torque chattered between the clamps and let the car roll
+        back after a stop. The brake writes the MjModel, which is safe because each
+        world has its own model.
         """
-        p = self.params
-        left, right = ackermann(-controls.steer * p.max_steer, p.wheelbase, p.track)
-        data.ctrl[self._steer_act] = (left, right)
+        data.ctrl[self._steer_act] = -controls.steer * self.params.max_steer
         data.ctrl[self._drive_act] = controls.throttle
+        data.ctrl[self._brake_act] = 0.0  # the asset's damper brakes: for plain MuJoCo users
         torques = controls.brake * self._brake_torques
         if self.anti_lock and controls.brake > 0.0:
             torques = np.minimum(torques, self.brake_limits(data))
@@ -365,8 +374,8 @@ class Car:
         """Put the chassis origin at (x, y, z) m with heading ``yaw`` rad, driving straight.
 
         The car gets forward speed ``speed`` (m/s), wheels spinning at
-        ``speed / wheel_radius`` rad/s, steering centred (knuckles, their actuator
-        filter states and ctrl zeroed), suspension at its rest position and no
+        ``speed / wheel_radius`` rad/s, steering centred (rack, knuckles, the steering
+        servo's filter state and ctrl zeroed), suspension at its rest position and no
         angular velocity. ``z`` is the ground height under the car; the tyres start
         ``STATIC_SINK`` into it, where they settle, so the car does not drop onto
         them. Runs ``mj_forward`` unless ``forward`` is False.

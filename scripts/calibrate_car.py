@@ -86,8 +86,8 @@ def time_to_speed(target: float, max_time: float = 60.0) -> float:
     return math.inf
 
 
-def braking(v0: float) -> tuple[float, float]:
-    """Full brake from ``v0`` m/s: stopping distance (m) and peak deceleration (m/s^2).
+def braking(v0: float, brake: float = 1.0) -> tuple[float, float]:
+    """Brake ``brake`` from ``v0`` m/s: stopping distance (m) and peak deceleration (m/s^2).
 
     The deceleration is that of the car's centre of mass, averaged over each
     control period (50 ms), so suspension pitch and one-step noise do not count.
@@ -97,7 +97,7 @@ def braking(v0: float) -> tuple[float, float]:
     start = car.position(data)[:2].copy()
     speeds = [v0]
     while car.speed(data) > 0.0 and data.time < 30.0:
-        control_period(model, data, car, Controls(brake=1.0))
+        control_period(model, data, car, Controls(brake=brake))
         mujoco.mj_subtreeVel(model, data)
         speeds.append(float(data.subtree_linvel[car.chassis_id] @ car.heading(data)))
     decel = -np.diff(speeds) / (CONTROL_STEPS * model.opt.timestep)
@@ -133,6 +133,25 @@ def brake_hold(throttle: float = 0.3, duration: float = 5.0) -> float:
     start = car.position(data)[:2].copy()
     for _ in range(round(duration / (CONTROL_STEPS * model.opt.timestep))):
         control_period(model, data, car, Controls(throttle=throttle, brake=1.0))
+    return float(np.linalg.norm(car.position(data)[:2] - start))
+
+
+def slope_hold(degrees: float = 10.0, settle: float = 1.0, duration: float = 5.0) -> float:
+    """Distance (m) the car creeps in ``duration`` s with full brake, facing up a
+    ``degrees`` slope (gravity tilted: the same physics as a tilted floor), after
+    ``settle`` s to settle onto it."""
+    spec = mujoco.MjSpec.from_file(str(TESTPAD_XML))
+    pitch = math.radians(degrees)
+    spec.option.gravity = [-G * math.sin(pitch), 0.0, -G * math.cos(pitch)]
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    car = Car(model, prefix="car/")
+    car.place(data, 0.0, 0.0, 0.0)
+    for _ in range(round(settle / (CONTROL_STEPS * model.opt.timestep))):
+        control_period(model, data, car, Controls(brake=1.0))
+    start = car.position(data)[:2].copy()
+    for _ in range(round(duration / (CONTROL_STEPS * model.opt.timestep))):
+        control_period(model, data, car, Controls(brake=1.0))
     return float(np.linalg.norm(car.position(data)[:2] - start))
 
 
@@ -178,9 +197,14 @@ def print_performance(dt: float) -> None:
         target, ok = ("35-45 m", verdict(35 <= distance <= 45)) if kmh == 100 else ("-", "")
         print(f"| {kmh}-0 km/h, full brake | {distance:.1f} m, peak {peak:.2f} m/s^2 "
               f"({peak / G:.2f} g) | {target} | {ok} |")
+    distance, peak = braking(50 * KMH, brake=0.3)
+    print(f"| 50-0 km/h, 30 % brake | {distance:.1f} m, peak {peak:.2f} m/s^2 ({peak / G:.2f} g) | - | |")
     drift = brake_hold()
     print(f"| full brake vs 30 % throttle, 5 s | drift {drift * 1000:.2f} mm | holds (< 10 mm) "
           f"| {verdict(drift < 0.01)} |")
+    creep = slope_hold()
+    print(f"| full brake on a 10 deg slope, 5 s | creep {creep * 1000:.1f} mm | holds (< 50 mm) "
+          f"| {verdict(creep < 0.05)} |")
     rate = steps_per_second()
     print(f"| physics steps/s, car alone, one core | {rate:,.0f} ({rate * dt:.0f}x real time) "
           f"| >= 40,000 | {verdict(rate >= 40000)} |")

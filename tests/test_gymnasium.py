@@ -88,6 +88,20 @@ def test_each_id_passes_gymnasiums_env_checker(task):
     env.close()
 
 
+@pytest.mark.parametrize("task", ["driving", "pixels"])
+def test_the_continuous_mode_is_a_box_of_carla_controls_that_passes_the_checker(task):
+    env = gymnasium.make(gym_envs.IDS[task], config={**SMALL[task], "action_mode": "continuous"})
+    assert env.action_space == gymnasium.spaces.Box(np.array([0, -1, 0], np.float32), np.ones(3, np.float32))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    assert [str(w.message) for w in caught] == []
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"brake must be in \[0, 1\]"):
+        env.step(np.array([0.0, 0.0, -0.2], np.float32))
+    env.close()
+
+
 def test_the_same_seed_gives_the_same_episode_and_another_seed_another():
     def episode(seed: int):
         env = make("highway")
@@ -170,6 +184,31 @@ def test_torchrls_gym_wrapper_gives_the_native_envs_observations_and_rewards(tas
             break
     assert compared >= 3
     wrapped.close()
+    native.close()
+
+
+def test_torchrls_own_bridge_registers_the_unbatched_env_with_info_out_of_the_observation():
+    """TaskEnv.register_gym on one unbatched world: gymnasium's observation holds the task's
+    observations only, its info the task's info, and seeded steps give the native env's numbers."""
+    from mjdrive.envs import INFO_KEY, TaskEnv, TaskFactory
+
+    factory = TaskFactory("highway", HighwayTaskConfig(vehicles=(10,)))
+    TaskEnv.register_gym("mjdrive-torchrl/Highway-v0", factory=factory, num_worlds=None, info_keys=[INFO_KEY],
+                         backend="gymnasium", to_numpy=True)
+    env = gymnasium.make("mjdrive-torchrl/Highway-v0")
+    native = make_env("highway", factory.config, None, 4)
+    assert set(env.observation_space.spaces) == {"highway_observation", "leader"}
+    obs, info = env.reset(seed=4)
+    td = native.reset()
+    for action in actions_for("highway", 6):
+        np.testing.assert_array_equal(obs["highway_observation"], td["highway_observation"].numpy())
+        obs, reward, terminated, truncated, info = env.step(action)
+        td = native.step(td.set("action", torch.tensor(action)))["next"]
+        assert np.asarray(reward).item() == td["reward"].item()
+        assert np.asarray(info[INFO_KEY]["speed"]).item() == td[INFO_KEY, "speed"].item()
+        if terminated or truncated:
+            break
+    env.close()
     native.close()
 
 

@@ -10,6 +10,9 @@ import mjdrive  # noqa: F401  (picks the GL backend before dm_control loads)
 from mjdrive.paths import CAR_XML, SCENES_DIR
 from mjdrive.semantics import SemanticClass
 from mjdrive.vehicle import (
+    MAX_BRAKE_TORQUE,
+    REAR_BRAKE_RATIO,
+    STATIC_SINK,
     WHEELS,
     Car,
     Controls,
@@ -59,14 +62,25 @@ def test_car_xml_loads_standalone_with_project_conventions():
         assert all(model.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT for w in wraps), name
         assert [(model.joint(model.wrap_objid[w]).name, float(model.wrap_prm[w])) for w in wraps] == joints
         assert model.tendon_stiffness[i] == pytest.approx(stiffness), name
-    # Actuators: each steering servo on its own knuckle, the drive on the differential.
-    for name, kind, target in (
-        ("steer_left", mujoco.mjtTrn.mjTRN_JOINT, model.joint("front_left_steer").id),
-        ("steer_right", mujoco.mjtTrn.mjTRN_JOINT, model.joint("front_right_steer").id),
-        ("drive", mujoco.mjtTrn.mjTRN_TENDON, model.tendon("differential").id),
-    ):
+    # Actuators, in ctrl order: the steering servo on the rack, the drive on the
+    # differential, a brake on each wheel with the torques Car assumes.
+    actuators = [
+        ("steer", mujoco.mjtTrn.mjTRN_JOINT, model.joint("steering").id),
+        ("throttle", mujoco.mjtTrn.mjTRN_TENDON, model.tendon("differential").id),
+    ] + [(f"brake_{w}", mujoco.mjtTrn.mjTRN_JOINT, model.joint(f"{w}_spin").id) for w in WHEELS]
+    assert [model.actuator(i).name for i in range(model.nu)] == [name for name, _, _ in actuators]
+    for name, kind, target in actuators:
         assert model.actuator_trntype[model.actuator(name).id] == kind, name
         assert model.actuator_trnid[model.actuator(name).id, 0] == target, name
+    brakes = [model.actuator(f"brake_{w}").id for w in WHEELS]
+    rear = REAR_BRAKE_RATIO * MAX_BRAKE_TORQUE
+    assert model.actuator_forcerange[brakes, 1] == pytest.approx([MAX_BRAKE_TORQUE] * 2 + [rear] * 2, abs=0.5)
+    assert (model.actuator_ctrlrange[brakes] == [0.0, 1.0]).all()
+    # The knuckles follow the rack through joint equalities (no knuckle actuators).
+    for side in ("left", "right"):
+        eq = model.equality(f"ackermann_{side}")
+        assert eq.type == mujoco.mjtEq.mjEQ_JOINT
+        assert (eq.obj1id, eq.obj2id) == (model.joint(f"front_{side}_steer").id, model.joint("steering").id)
     for name in ("camera_mount", "chase_target", "collision_zone"):
         assert model.site_bodyid[model.site(name).id] == model.body("chassis").id, name  # rides on the body
     touch = model.sensor("collision_touch")
@@ -124,6 +138,17 @@ def test_throttle_accelerates_from_rest(pad):
     assert car.acceleration(data)[0] > 2.0
 
 
+def test_braked_car_stays_stopped(pad):
+    model, data, car = pad
+    car.place(data, 0.0, 0.0, 0.0, speed=6.5)
+    drive(model, data, car, Controls(brake=1.0), 1.0)
+    speeds = []
+    for _ in range(40):  # 2 s after the stop: no roll back as the body rocks on its springs
+        drive(model, data, car, Controls(brake=1.0), 0.05)
+        speeds.append(car.speed(data))
+    assert np.abs(speeds).max() < 0.01
+
+
 def test_brake_decelerates_a_moving_car(pad):
     model, data, car = pad
     car.place(data, 0.0, 0.0, 0.0, speed=20.0)
@@ -145,8 +170,8 @@ def test_full_brake_holds_against_30_percent_throttle(pad):
 
 def test_anti_lock_brakes_the_unloaded_inner_wheels_less(pad):
     model, data, car = pad
-    car.place(data, 0.0, 0.0, 0.0, speed=12.0)
-    drive(model, data, car, Controls(throttle=0.3, steer=-0.4), 3.0)  # steady left turn
+    car.place(data, 0.0, 0.0, 0.0, speed=8.0)
+    drive(model, data, car, Controls(throttle=0.15, steer=-0.4), 3.0)  # steady left turn, about 0.6 g
     loads, friction = car.tyre_loads(data)
     assert loads[0] < loads[1] and loads[2] < loads[3]  # weight moved to the right (outer) side
     assert friction == pytest.approx(np.ones(4))
@@ -192,6 +217,32 @@ def test_ackermann_inner_wheel_turns_more(pad):
     p = car.params
     assert p.wheelbase / math.tan(inner) + p.track / 2 == pytest.approx(
         p.wheelbase / math.tan(outer) - p.track / 2, rel=0.02)
+
+
+def test_equality_polynomials_fit_ackermann_over_the_steering_range(pad):
+    """The asset's quartic knuckle polynomials against the exact geometry: each wheel's
+    turning centre within 0.15 % of the bicycle model's radius, both wheels."""
+    model, _, car = pad
+    p = car.params
+    delta = np.linspace(-p.max_steer, p.max_steer, 401)
+    delta = delta[np.abs(delta) > 1e-3]
+    exact = ackermann(delta, p.wheelbase, p.track)
+    for side, wheel, sign in (("left", exact[0], 1.0), ("right", exact[1], -1.0)):
+        coef = model.equality(f"car/ackermann_{side}").data[:5]
+        angle = np.polyval(coef[::-1], delta)
+        assert np.abs(angle - wheel).max() < 1e-3  # rad
+        radius = p.wheelbase / np.tan(angle) + sign * 0.5 * p.track
+        assert np.abs(radius * np.tan(delta) / p.wheelbase - 1.0).max() < 1.5e-3
+
+
+def test_home_keyframe_rests_on_the_tyres(pad):
+    model, data, car = pad
+    assert model.key("home").qpos[2] == pytest.approx(-STATIC_SINK)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    assert not data.ctrl.any()
+    mujoco.mj_step(model, data, nstep=200)
+    assert abs(car.position(data)[2]) < 2e-3 and abs(data.qvel[2]) < 1e-3 and data.ncon == 4
+    assert np.linalg.norm(car.position(data)[:2]) < 1e-3
 
 
 def test_steering_is_filtered_not_instant(pad):
@@ -306,3 +357,5 @@ def test_mjspec_attached_cars_with_freejoint_on_chassis():
     assert ego.speed(data) > 5.0 and ego.pose(data)[0] > 4.0
     assert npc.speed(data) > 2.0 and npc.pose(data)[0] < -1.0
     assert model.dof_frictionloss[ego.wheel_dofs].tolist() == [0.0] * len(WHEELS)
+    ego_brakes = [model.actuator(f"ego/brake_{w}").id for w in WHEELS]
+    assert data.ctrl[ego_brakes].tolist() == [0.0] * len(WHEELS)  # Car leaves the damper brakes off

@@ -63,13 +63,23 @@ def load_policy(record, args) -> Policy:
     if path is None:
         raise ValueError(f"no {record.name} policy is shipped: train one with `mjdrive train {record.name}` "
                          "and pass --checkpoint")
-    policy = Policy.load(record.name, path)
+    return overridden(record, Policy.load(record.name, path), args, path)
+
+
+def overridden(record, policy: Policy, args, source) -> Policy:
+    """``policy`` in its task config as the task's evaluations run it, with the ``task.key=value``
+    overrides of ``args``; refused where they change the inputs of the policy in ``source``
+    (a layout change, ``task.town.*``, keeps them)."""
     config = _task_overridden(record.evaluation_task(policy.config), args)
     task_class = TASKS[record.name][0]
     before, after = task_class.policy_specs(policy.config), task_class.policy_specs(config)
     if before != after:
-        raise ValueError(f"{' '.join(args.task_overrides)} changes the inputs of the policy in {path}; "
+        raise ValueError(f"{' '.join(args.task_overrides)} changes the inputs of the policy in {source}; "
                          "evaluate it in a task config with the inputs it was trained on")
+    if (getattr(config, "action_mode", "discrete") != "discrete"
+            or task_class.action_count(config) != task_class.action_count(policy.config)):
+        raise ValueError(f"{' '.join(args.task_overrides)} changes the actions of the policy in {source}; "
+                         "it chooses among the discrete actions it was trained on")
     policy.config = config
     return policy
 
@@ -162,12 +172,13 @@ class RouteEvaluation:
         parser.add_argument("--traffic", type=int, default=20, help="other cars in town (default %(default)s)")
         parser.add_argument("--pedestrians", type=int, default=30, help="walkers in town (default %(default)s)")
         plots_argument(parser)
+        task_override_arguments(parser)
 
     def run(self, record, args, runner: EpisodeRunner) -> str:
         policy = self._policy(record, args)
         results = drive_routes(policy, args.routes, args.runs, args.seed, args.traffic, args.pedestrians,
                                guide=not self.supervisor and args.guide, runner=runner)
-        plots = route_plots(Path(args.plots), record.name, results)
+        plots = route_plots(Path(args.plots), record.name, results, policy.config.town)
         return "\n".join([f"policy       {policy.label}", route_table(record, results),
                           f"plots        {', '.join(str(p) for p in plots)}"])
 
@@ -175,9 +186,10 @@ class RouteEvaluation:
         if self.supervisor:
             from agents.rules.supervisor import TTCBrakeConfig, load_supervisor
 
-            return load_supervisor(args.braking, args.driving, TTCBrakeConfig(enabled=args.ttc_brake))
+            policy = load_supervisor(args.braking, args.driving, TTCBrakeConfig(enabled=args.ttc_brake))
+            return overridden(record, policy, args, args.driving)
         if args.guide:
-            return Policy(record.name, None, task_config(record.name), "guide")
+            return Policy(record.name, None, _task_overridden(task_config(record.name), args), "guide")
         return load_policy(record, args)
 
 

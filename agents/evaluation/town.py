@@ -23,7 +23,7 @@ from agents.evaluation.workers import EpisodeJob, EpisodeRunner
 from agents.learner.policies import Policy
 from agents.rules.supervisor import DRIVING, TTC_BRAKE
 from mjdrive.perception import PerceptionConfig
-from mjdrive.roads import make_network
+from mjdrive.roads import TownConfig, make_town
 from mjdrive.tasks import DrivingConfig
 from mjdrive.world import DEFAULT_CONTROL_PERIOD
 
@@ -47,7 +47,7 @@ def drive_routes(policy: Policy, routes: int, runs: int, seed: int, traffic: int
         raise ValueError(f"--runs must be at least 1, got {runs}")
     town = replace(policy, config=town_config(policy, traffic, pedestrians))
     keys = ("acting", BRAKING_INPUT) if policy.task == "supervisor" else ()
-    network = make_network("town")
+    network = make_town(policy.config.town)  # the layout the episodes drive (task.town)
     runner = runner or EpisodeRunner()
     results = []
     for route in range(routes):
@@ -87,9 +87,11 @@ def route_table(record, results: list[tuple[str, list[Episode]]]) -> str:
     return table(rows, record.columns, first="route")
 
 
-def route_plots(folder: Path, name: str, results: list[tuple[str, list[Episode]]]) -> list[Path]:
-    """Seed 000's Figs. 7-14 for each route (and the supervisor's speed and gap); the paths written."""
-    network = make_network("town")
+def route_plots(folder: Path, name: str, results: list[tuple[str, list[Episode]]],
+                town: TownConfig | None = None) -> list[Path]:
+    """Seed 000's Figs. 7-14 for each route (and the supervisor's speed and gap) in the town
+    ``town`` (default: the default town); the paths written."""
+    network = make_town(town)
     written = []
     for k, (label, episodes) in enumerate(results):
         trajectory = folder / f"{name}_trajectory_route{k}.png"

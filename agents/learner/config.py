@@ -38,6 +38,11 @@ class TrainConfig:
     def validate(self) -> None:
         for part in dataclasses.fields(self):
             getattr(self, part.name).validate()
+        mode = getattr(self.task, "action_mode", "discrete")
+        if mode != "discrete":
+            raise ValueError(f"task.action_mode must be 'discrete' to train here (DQN picks among discrete "
+                             f"actions), got {mode!r}; the continuous mode is for continuous-control learners "
+                             f"(gymnasium.make(..., config={{'action_mode': 'continuous'}}) or mjdrive.envs.make_env)")
 
 
 @dataclass(frozen=True)

@@ -3,9 +3,10 @@
   scripts/calibrate_car.py and tests/test_vehicle.py.
   View:  python -m mujoco.viewer --mjcf=assets/scenes/testpad.xml
   The car is attached with prefix "car/": bind it with Car(model, prefix="car/")
-  (an empty prefix makes MuJoCo warn on every load). Its free joint `root`
+  (an empty prefix makes MuJoCo warn on every load), or drive it from
+  data.ctrl alone (car.xml's header lists the controls). Its free joint `root`
   sits on the wrapper body `car`, whose origin is the chassis origin (the
-  ground point midway between the axles).
+  ground point midway between the axles). Keyframe `home` puts it at rest.
 -->
 <mujoco model="testpad">
   <!-- The car's options (see car.xml): <attach> does not bring them along. -->
@@ -34,4 +35,13 @@
       <attach model="car" body="chassis" prefix="car/"/>
     </body>
   </worldbody>
+
+  <!-- home: the car at rest at the origin, heading +x, its tyres 0.9 mm into the
+       floor where they settle under its weight (mjdrive.vehicle.STATIC_SINK), so it
+       neither drops nor bounces. The rest of qpos (suspension, steering, wheels)
+       is the model's qpos0, qvel and ctrl are zero: no throttle, no brake.
+       mj_resetDataKeyframe(model, data, model.key("home").id) -->
+  <keyframe>
+    <key name="home" qpos="0 0 -0.0009 1 0 0 0"/>
+  </keyframe>
 </mujoco>

@@ -3,7 +3,7 @@
 
   <option timestep="0.005" integrator="implicitfast" cone="elliptic" solver="PGS"/>
 
-  <size nuser_geom="1"/>
+  <size nkey="1" nuser_geom="1"/>
 
   <statistic extent="181.726" center="105 105 0"/>
 
@@ -22,13 +22,13 @@
           <geom type="box" contype="2" conaffinity="3" friction="0.5" material="paint" user="7"/>
         </default>
         <default class="ego/visual">
-          <geom type="box" contype="0" conaffinity="0" group="2" user="7"/>
+          <geom type="box" contype="0" conaffinity="0" group="2" mass="0" user="7"/>
         </default>
         <default class="ego/tyre">
           <geom size="0.33 0 0" contype="0" group="3" rgba="0.1 0.1 0.1 1" user="7"/>
         </default>
         <default class="ego/wheel_visual">
-          <geom size="0.33 0.1125 0" type="cylinder" contype="0" conaffinity="0" group="2" material="tyre" user="7"/>
+          <geom size="0.33 0.1125 0" type="cylinder" contype="0" conaffinity="0" group="2" mass="0" material="tyre" user="7"/>
         </default>
         <default class="ego/spin">
           <joint solreffriction="0.01" solimpfriction="0.9999 0.9999" damping="0.25" axis="0 1 0"/>
@@ -41,7 +41,10 @@
         <default class="ego/steer">
           <joint damping="5"/>
           <geom user="7"/>
-          <general ctrlrange="-0.65 0.65" dyntype="filterexact" dynprm="0.1" input="pos" biastype="affine" gainprm="12000" biasprm="0 -12000 1"/>
+        </default>
+        <default class="ego/brake">
+          <geom user="7"/>
+          <general ctrlrange="0 1" ctrllimited="true" gaintype="affine" gainprm="0 0 -1000000"/>
         </default>
       </default>
     </default>
@@ -472,21 +475,25 @@
       <geom name="ego/body" class="ego/body" size="2.25 0.9 0.2" pos="0.05 0 0.65" conaffinity="7" material="ego/paint" user="9"/>
       <geom name="ego/underbody" class="ego/body" size="2.2 0.62 0.135" pos="0.05 0 0.315" conaffinity="7" material="ego/paint" user="9"/>
       <geom name="ego/cabin" class="ego/body" size="1 0.76 0.3" pos="-0.35 0 1.15" conaffinity="7" material="ego/paint" user="9"/>
-      <geom name="ego/windscreen" class="ego/visual" size="0.02 0.72 0.375" pos="0.875 0 1.15" quat="0.948683 0 -0.316228 0" mass="0" material="ego/glass" user="9"/>
-      <geom name="ego/rear_window" class="ego/visual" size="0.02 0.72 0.36" pos="-1.55 0 1.15" quat="0.957052 0 0.289917 0" mass="0" material="ego/glass" user="9"/>
-      <geom name="ego/side_windows_left" class="ego/visual" size="0.85 0.01 0.2" pos="-0.35 0.765 1.17" mass="0" material="ego/glass" user="9"/>
-      <geom name="ego/side_windows_right" class="ego/visual" size="0.85 0.01 0.2" pos="-0.35 -0.765 1.17" mass="0" material="ego/glass" user="9"/>
-      <geom name="ego/bumper_front" class="ego/visual" size="0.03 0.88 0.1" pos="2.29 0 0.4" mass="0" material="ego/trim" user="9"/>
-      <geom name="ego/bumper_rear" class="ego/visual" size="0.03 0.88 0.1" pos="-2.19 0 0.4" mass="0" material="ego/trim" user="9"/>
-      <geom name="ego/headlight_left" class="ego/visual" size="0.02 0.18 0.06" pos="2.29 0.62 0.7" mass="0" material="ego/headlight" user="9"/>
-      <geom name="ego/headlight_right" class="ego/visual" size="0.02 0.18 0.06" pos="2.29 -0.62 0.7" mass="0" material="ego/headlight" user="9"/>
-      <geom name="ego/taillight_left" class="ego/visual" size="0.02 0.16 0.06" pos="-2.19 0.65 0.72" mass="0" material="ego/taillight" user="9"/>
-      <geom name="ego/taillight_right" class="ego/visual" size="0.02 0.16 0.06" pos="-2.19 -0.65 0.72" mass="0" material="ego/taillight" user="9"/>
+      <geom name="ego/windscreen" class="ego/visual" size="0.02 0.72 0.375" pos="0.875 0 1.15" quat="0.948683 0 -0.316228 0" material="ego/glass" user="9"/>
+      <geom name="ego/rear_window" class="ego/visual" size="0.02 0.72 0.36" pos="-1.55 0 1.15" quat="0.957052 0 0.289917 0" material="ego/glass" user="9"/>
+      <geom name="ego/side_windows_left" class="ego/visual" size="0.85 0.01 0.2" pos="-0.35 0.765 1.17" material="ego/glass" user="9"/>
+      <geom name="ego/side_windows_right" class="ego/visual" size="0.85 0.01 0.2" pos="-0.35 -0.765 1.17" material="ego/glass" user="9"/>
+      <geom name="ego/bumper_front" class="ego/visual" size="0.03 0.88 0.1" pos="2.29 0 0.4" material="ego/trim" user="9"/>
+      <geom name="ego/bumper_rear" class="ego/visual" size="0.03 0.88 0.1" pos="-2.19 0 0.4" material="ego/trim" user="9"/>
+      <geom name="ego/headlight_left" class="ego/visual" size="0.02 0.18 0.06" pos="2.29 0.62 0.7" material="ego/headlight" user="9"/>
+      <geom name="ego/headlight_right" class="ego/visual" size="0.02 0.18 0.06" pos="2.29 -0.62 0.7" material="ego/headlight" user="9"/>
+      <geom name="ego/taillight_left" class="ego/visual" size="0.02 0.16 0.06" pos="-2.19 0.65 0.72" material="ego/taillight" user="9"/>
+      <geom name="ego/taillight_right" class="ego/visual" size="0.02 0.16 0.06" pos="-2.19 -0.65 0.72" material="ego/taillight" user="9"/>
       <site name="ego/camera_mount" size="0.03" pos="0.8 0 1.38"/>
       <site name="ego/chase_target" size="0.03" pos="0 0 1"/>
       <site name="ego/collision_zone" size="2.29 0.94 0.67" pos="0.05 0 0.82" type="box"/>
       <camera name="chase" quat="0.561004 0.430435 -0.430435 -0.561004" pos="-8 0 3.2" fovy="55"/>
       <camera name="ego/front" quat="-0.5 -0.5 0.5 0.5" pos="0.8 0 1.38" fovy="90"/>
+      <body name="ego/steering_rack" pos="1.38 0 0.33">
+        <inertial pos="0 0 0" mass="0.001" diaginertia="1e-05 1e-05 1e-05"/>
+        <joint name="ego/steering" armature="4"/>
+      </body>
       <body name="ego/front_left_knuckle" pos="1.38 0.775 0.33">
         <inertial pos="0 0 0" mass="10" diaginertia="0.05 0.05 0.05"/>
         <joint name="ego/front_left_suspension" class="ego/suspension" springref="-0.1003"/>
@@ -495,8 +502,8 @@
           <inertial pos="0 0 0" mass="20" diaginertia="0.6 1 0.6"/>
           <joint name="ego/front_left_spin" class="ego/spin"/>
           <geom name="ego/front_left_tyre" class="ego/tyre" user="9"/>
-          <geom name="ego/front_left_wheel_visual" class="ego/wheel_visual" quat="0.707107 -0.707107 0 0" mass="0" material="ego/tyre" user="9"/>
-          <geom name="ego/front_left_rim" class="ego/wheel_visual" size="0.2 0.06" pos="0 0.06 0" quat="0.707107 -0.707107 0 0" mass="0" material="ego/rim" user="9"/>
+          <geom name="ego/front_left_wheel_visual" class="ego/wheel_visual" quat="0.707107 -0.707107 0 0" material="ego/tyre" user="9"/>
+          <geom name="ego/front_left_rim" class="ego/wheel_visual" size="0.2 0.06" pos="0 0.06 0" quat="0.707107 -0.707107 0 0" material="ego/rim" user="9"/>
         </body>
       </body>
       <body name="ego/front_right_knuckle" pos="1.38 -0.775 0.33">
@@ -507,8 +514,8 @@
           <inertial pos="0 0 0" mass="20" diaginertia="0.6 1 0.6"/>
           <joint name="ego/front_right_spin" class="ego/spin"/>
           <geom name="ego/front_right_tyre" class="ego/tyre" user="9"/>
-          <geom name="ego/front_right_wheel_visual" class="ego/wheel_visual" quat="0.707107 -0.707107 0 0" mass="0" material="ego/tyre" user="9"/>
-          <geom name="ego/front_right_rim" class="ego/wheel_visual" size="0.2 0.06" pos="0 -0.06 0" quat="0.707107 -0.707107 0 0" mass="0" material="ego/rim" user="9"/>
+          <geom name="ego/front_right_wheel_visual" class="ego/wheel_visual" quat="0.707107 -0.707107 0 0" material="ego/tyre" user="9"/>
+          <geom name="ego/front_right_rim" class="ego/wheel_visual" size="0.2 0.06" pos="0 -0.06 0" quat="0.707107 -0.707107 0 0" material="ego/rim" user="9"/>
         </body>
       </body>
       <body name="ego/rear_left_wheel" pos="-1.35 0.775 0.33">
@@ -516,16 +523,16 @@
         <joint name="ego/rear_left_suspension" class="ego/suspension" springref="-0.0931"/>
         <joint name="ego/rear_left_spin" class="ego/spin"/>
         <geom name="ego/rear_left_tyre" class="ego/tyre" user="9"/>
-        <geom name="ego/rear_left_wheel_visual" class="ego/wheel_visual" quat="0.707107 -0.707107 0 0" mass="0" material="ego/tyre" user="9"/>
-        <geom name="ego/rear_left_rim" class="ego/wheel_visual" size="0.2 0.06" pos="0 0.06 0" quat="0.707107 -0.707107 0 0" mass="0" material="ego/rim" user="9"/>
+        <geom name="ego/rear_left_wheel_visual" class="ego/wheel_visual" quat="0.707107 -0.707107 0 0" material="ego/tyre" user="9"/>
+        <geom name="ego/rear_left_rim" class="ego/wheel_visual" size="0.2 0.06" pos="0 0.06 0" quat="0.707107 -0.707107 0 0" material="ego/rim" user="9"/>
       </body>
       <body name="ego/rear_right_wheel" pos="-1.35 -0.775 0.33">
         <inertial pos="0 0 0" mass="30" diaginertia="0.6 1 0.6"/>
         <joint name="ego/rear_right_suspension" class="ego/suspension" springref="-0.0931"/>
         <joint name="ego/rear_right_spin" class="ego/spin"/>
         <geom name="ego/rear_right_tyre" class="ego/tyre" user="9"/>
-        <geom name="ego/rear_right_wheel_visual" class="ego/wheel_visual" quat="0.707107 -0.707107 0 0" mass="0" material="ego/tyre" user="9"/>
-        <geom name="ego/rear_right_rim" class="ego/wheel_visual" size="0.2 0.06" pos="0 -0.06 0" quat="0.707107 -0.707107 0 0" mass="0" material="ego/rim" user="9"/>
+        <geom name="ego/rear_right_wheel_visual" class="ego/wheel_visual" quat="0.707107 -0.707107 0 0" material="ego/tyre" user="9"/>
+        <geom name="ego/rear_right_rim" class="ego/wheel_visual" size="0.2 0.06" pos="0 -0.06 0" quat="0.707107 -0.707107 0 0" material="ego/rim" user="9"/>
       </body>
     </body>
   </worldbody>
@@ -545,13 +552,25 @@
     </fixed>
   </tendon>
 
+  <equality>
+    <joint name="ego/ackermann_left" joint1="ego/front_left_steer" joint2="ego/steering" polycoef="0 1.00097 0.286815 0.059021 -0.0781203" solimp="0.91 0.91"/>
+    <joint name="ego/ackermann_right" joint1="ego/front_right_steer" joint2="ego/steering" polycoef="0 1.00097 -0.286815 0.059021 0.0781203" solimp="0.91 0.91"/>
+  </equality>
+
   <actuator>
-    <general name="ego/steer_left" class="ego/steer" joint="ego/front_left_steer" biasprm="0 -12000 -179.029"/>
-    <general name="ego/steer_right" class="ego/steer" joint="ego/front_right_steer" biasprm="0 -12000 -179.029"/>
-    <general name="ego/drive" tendon="ego/differential" ctrlrange="0 1" ctrllimited="true" forcelimited="true" forcerange="-2200 2200" gaintype="affine" biastype="affine" gainprm="2200 0 -11.1" biasprm="0 0 -2"/>
+    <general name="ego/steer" joint="ego/steering" ctrlrange="-0.557906 0.557906" dyntype="filterexact" dynprm="0.1" input="pos" biastype="affine" gainprm="100000" biasprm="0 -100000 -1300"/>
+    <general name="ego/throttle" tendon="ego/differential" ctrlrange="0 1" ctrllimited="true" forcelimited="true" forcerange="-2200 2200" gaintype="affine" biastype="affine" gainprm="2200 0 -11.1" biasprm="0 0 -2"/>
+    <general name="ego/brake_front_left" class="ego/brake" joint="ego/front_left_spin" forcerange="-1650 1650"/>
+    <general name="ego/brake_front_right" class="ego/brake" joint="ego/front_right_spin" forcerange="-1650 1650"/>
+    <general name="ego/brake_rear_left" class="ego/brake" joint="ego/rear_left_spin" forcerange="-594 594"/>
+    <general name="ego/brake_rear_right" class="ego/brake" joint="ego/rear_right_spin" forcerange="-594 594"/>
   </actuator>
 
   <sensor>
     <touch site="ego/collision_zone" name="ego/collision_touch"/>
   </sensor>
+
+  <keyframe>
+    <key name="home" qpos="0 0 -0.0009 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
+  </keyframe>
 </mujoco>

@@ -1,7 +1,22 @@
 <!--
   mjdrive sedan: 1500 kg, 4.5 x 1.8 x 1.45 m, wheelbase 2.70 m, track 1.55 m,
-  rear-wheel drive through an open differential, Ackermann steering split in
-  Python (mjdrive/vehicle.py), sliding-pillar suspension with anti-roll bars.
+  rear-wheel drive through an open differential, Ackermann steering through a
+  virtual steering rack and two polynomial joint equalities, a brake on each
+  wheel, sliding-pillar suspension with anti-roll bars.
+
+  Controls (data.ctrl, in this order; plain MuJoCo needs nothing else):
+    steer               bicycle-model steering angle (rad), + = LEFT as MuJoCo's
+                        frames have it, in [-0.5579, 0.5579] (32.0 deg). The
+                        knuckles follow the rack at Ackermann angles.
+    throttle            accelerator in [0, 1]: axle torque (N m) of the rear
+                        axle, throttle * (2200 - 11.1 w) - 2.0 w, w the mean rear
+                        wheel speed (rad/s).
+    brake_front_left    brake in [0, 1] on each wheel (damper actuators): ctrl 1
+    brake_front_right   brakes with up to the wheel's forcerange, 1650 N m front,
+    brake_rear_left     594 N m rear, and holds the car on a slope. See the
+    brake_rear_right    brake comment in <actuator> for partial braking.
+  A `home` keyframe (car at rest on its tyres, ctrl zero) is in each scene file
+  under assets/scenes/: mj_resetDataKeyframe(model, data, model.key("home").id).
 
   Why a suspension: MuJoCo's soft contact pushes a sliding contact apart (the
   normal push grows with friction x sliding speed), so a rigid car whose tyres
@@ -15,8 +30,9 @@
   the axles. The file has NO free joint (PyMJCF refuses a nested one): whoever
   places the car adds it, on `chassis` or on a wrapper body around it.
   Angles: no attribute here is an angle in the compiler's unit (orientations
-  are zaxis/quat, knuckle travel is limited by the actuators' ctrlrange, which
-  is always radians), so the car means the same under angle="degree" parents.
+  are zaxis/quat, steering travel is limited by the steer actuator's
+  ctrlrange, which is always radians), so the car means the same under
+  angle="degree" parents.
 
   Contact bits (project-wide): ground/curbs contype=1 conaffinity=0; tyre
   spheres contype=0 conaffinity=1 (touch only ground and curbs); body boxes
@@ -58,7 +74,8 @@
       </default>
       <default class="spin">
         <!-- damping: rolling resistance, about 0.012 of the weight at 70 km/h.
-             frictionloss: the brake, written at run time by Car.apply. Its
+             frictionloss: mjdrive.vehicle.Car's brake, written at run time (a
+             plain MuJoCo user brakes with the brake_* actuators instead). Its
              constraint is made nearly hard (impedance 0.9999): with the
              default 0.9 a braked car creeps 284 mm in 5 s against 30 %
              throttle, with this 0.7 mm. -->
@@ -73,12 +90,16 @@
       </default>
       <default class="steer">
         <joint type="hinge" axis="0 0 1" damping="5"/>
-        <!-- timeconst 0.1 s: the wheels reach 63 % of a steering command in
-             0.1 s, 95 % in 0.3 s, rather than jumping in one step. kp: stiff
-             enough that the tyres' aligning moment (see the trail below)
-             barely unwinds the steering: turning circles within 0.5 % of
-             Ackermann (1.5 % with kp 4000). -->
-        <position kp="12000" dampratio="1" timeconst="0.1" ctrlrange="-0.65 0.65"/>
+      </default>
+      <default class="brake">
+        <!-- ctrl in [0, 1] scales the damping: torque = -kv * ctrl * w (N m,
+             w the wheel's spin rate in rad/s), clamped to forcerange. With
+             kv 1e6 N m s/rad, ctrl 1 gives the clamp above 1.6 mrad/s (0.5
+             mm/s of tyre): Coulomb friction of forcerange, and below it a
+             hold (on a 10 deg slope the wheels turn 2e-5 rad/s). Much more
+             kv makes a held wheel chatter (3e7: the clamped force flips
+             sign every step). -->
+        <damper kv="1000000" ctrlrange="0 1"/>
       </default>
     </default>
   </default>
@@ -129,6 +150,16 @@
            (mechanical trail), so tyre side forces centre the steering. With
            the axis through the centre, nose-dive under braking tilted it to
            negative trail and the front wheels toed out until they slid. -->
+      <!-- Steering rack: a virtual hinge, no geometry, whose angle is the
+           bicycle-model steering angle (rad, + = left). The joint
+           equalities below turn each knuckle to its Ackermann angle. The
+           armature (4 kg m^2, like a steering column's reflected inertia)
+           lets the stiff rack servo run stably at this timestep. -->
+      <body name="steering_rack" pos="1.38 0 0.33">
+        <inertial pos="0 0 0" mass="0.001" diaginertia="1e-5 1e-5 1e-5"/>
+        <joint name="steering" type="hinge" axis="0 0 1" armature="4"/>
+      </body>
+
       <body name="front_left_knuckle" pos="1.38 0.775 0.33">
         <inertial pos="0 0 0" mass="10" diaginertia="0.05 0.05 0.05"/>
         <joint name="front_left_suspension" class="suspension" springref="-0.1003"/>
@@ -193,18 +224,61 @@
     </fixed>
   </tendon>
 
+  <equality>
+    <!-- Ackermann geometry: each knuckle angle is a quartic of the rack
+         angle d (rad), fitted to the exact Ackermann angles
+         atan(L tan d / (L -+ T/2 tan d)), L = 2.70 m, T = 1.55 m, over
+         |d| <= 0.57 rad: the turning centre each front wheel points at lies
+         within 0.1 % of the bicycle model's radius L / tan d. The right
+         wheel's polynomial is the left one's mirror, -left(-d).
+         The equalities are also the steering's compliance: solref 0.02 with
+         a constant impedance 0.91 makes each about as stiff as the
+         12000 N m/rad servo each knuckle had, so the tyres' aligning moment
+         (see the trail above) unwinds each wheel by itself, as before: at
+         90 km/h the car yaws within 0.2 % of the per-knuckle servos; with
+         stiff equalities it yawed 4 % more. -->
+    <joint name="ackermann_left" joint1="front_left_steer" joint2="steering"
+           polycoef="0 1.0009659 0.28681477 0.05902102 -0.07812027" solref="0.02 1" solimp="0.91 0.91 0.001"/>
+    <joint name="ackermann_right" joint1="front_right_steer" joint2="steering"
+           polycoef="0 1.0009659 -0.28681477 0.05902102 0.07812027" solref="0.02 1" solimp="0.91 0.91 0.001"/>
+  </equality>
+
   <actuator>
-    <position name="steer_left" class="steer" joint="front_left_steer"/>
-    <position name="steer_right" class="steer" joint="front_right_steer"/>
+    <!-- Steering, ctrl = bicycle angle (rad, + = left): a stiff position
+         servo on the rack (kp in N m/rad, kv in N m s/rad); the give is in
+         the equalities above. Turning circles at 3 m/s are 0.25 to 0.55 %
+         larger than the bicycle model's. timeconst 0.1 s: the wheels reach
+         63 % of a command in 0.13 s, 95 % in 0.33 s, rather than jumping in
+         one step. ctrlrange: the inner knuckle then turns 0.65 rad
+         (37.3 deg). -->
+    <position name="steer" joint="steering" kp="100000" kv="1300" timeconst="0.1"
+              ctrlrange="-0.5579055 0.5579055"/>
     <!-- Drive, ctrl = throttle in [0, 1], axle torque (N m) at mean rear wheel
          speed w (rad/s):  throttle * (2200 - 11.1 w) - 2.0 w.
          The gain falls linearly with speed (engine + gearbox envelope), the
          bias is a throttle-independent drag (engine braking, aerodynamics),
          so lighter throttle settles at a lower speed. Both terms are linear in
          velocity, so implicitfast integrates them implicitly. -->
-    <general name="drive" tendon="differential" ctrllimited="true" ctrlrange="0 1"
+    <general name="throttle" tendon="differential" ctrllimited="true" ctrlrange="0 1"
              gaintype="affine" gainprm="2200 0 -11.1" biastype="affine" biasprm="0 0 -2.0"
              forcelimited="true" forcerange="-2200 2200"/>
+    <!-- Brakes, ctrl in [0, 1] per wheel; forcerange (N m) is the brake torque
+         at full brake: 1650 front, 594 rear (0.36 of the front), each near its
+         axle's lock limit when braking at 0.95 g on a friction-1.0 road.
+         ctrl 1 on all four stops the car from 100 km/h in about 42 m (44 m with
+         mjdrive's anti-lock cap) and holds
+         it on a 10 deg slope. A MuJoCo damper scales its damping, not its
+         torque, with ctrl, so at road speeds ctrl above about 0.001 already
+         gives the full torque: for a torque proportional to a pedal p, set
+         ctrl 1 and model.actuator_forcerange of the wheel to +-p * torque.
+         A wheel that reaches zero speed under the clamped torque can chatter
+         between the clamps for a moment (the clamped force is explicit).
+         mjdrive.vehicle.Car brakes with the spin joints' frictionloss
+         instead and leaves these at 0. -->
+    <damper name="brake_front_left" class="brake" joint="front_left_spin" forcerange="-1650 1650"/>
+    <damper name="brake_front_right" class="brake" joint="front_right_spin" forcerange="-1650 1650"/>
+    <damper name="brake_rear_left" class="brake" joint="rear_left_spin" forcerange="-594 594"/>
+    <damper name="brake_rear_right" class="brake" joint="rear_right_spin" forcerange="-594 594"/>
   </actuator>
 
   <sensor>

@@ -26,6 +26,8 @@ Node = tuple[int, int]
 # Routes 3-6 cross the town straight, through two intersections: lane following
 # for a policy that sees only a camera and so cannot know where a route turns
 # (seed 003). Waypoints are grid nodes; consecutive nodes share a row or a column.
+# They use nodes 0-3 only, so they exist in every town TownConfig accepts (at
+# least 3 x 3 blocks); in a larger town they stay in its south-west 3 x 3 blocks.
 DEFAULT_ROUTES: tuple[tuple[str, tuple[Node, ...]], ...] = (
     ("east then left", ((0, 1), (2, 1), (2, 3))),
     ("north then right", ((1, 0), (1, 2), (3, 2))),
@@ -40,7 +42,11 @@ STRAIGHT_ROUTES = (3, 4, 5, 6)
 
 @dataclass(frozen=True)
 class TownConfig:
-    """Town geometry (metres)."""
+    """Town geometry (metres): (blocks_x + 1) x (blocks_y + 1) junctions, ``pitch`` apart.
+
+    Every task that drives in the town (driving, supervisor, pixels, rays) has one as its
+    ``town`` field, so ``task.town.blocks_x=4`` or ``task.town.lane_width=3.0`` changes its layout.
+    """
 
     blocks_x: int = 3
     blocks_y: int = 3
@@ -67,6 +73,16 @@ class TownConfig:
     def stop_distance(self) -> float:
         """Distance ``e`` (m) from an intersection's centre to where street lanes end."""
         return self.lane_width + self.corner_radius
+
+    def node(self, node) -> Node:
+        """The junction ``node`` = (i, j) names, a negative index counting from the far edge as in
+        Python (-1: blocks_x or blocks_y); raises ValueError when it lies outside the town."""
+        size = (self.blocks_x, self.blocks_y)
+        whole = len(node) == 2 and all(isinstance(k, (int, np.integer)) and not isinstance(k, bool) for k in node)
+        if not whole or any(not -(n + 1) <= k <= n for k, n in zip(node, size)):
+            raise ValueError(f"town node {tuple(node)!r} lies outside the town's junctions (i, j) with "
+                             f"i in [0, {self.blocks_x}], j in [0, {self.blocks_y}] (or negative, from the far edge)")
+        return tuple(int(k) % (n + 1) for k, n in zip(node, size))
 
 
 def _right(u: np.ndarray) -> np.ndarray:
@@ -163,6 +179,10 @@ class _TownBuilder:
         return Route(name, lanes)
 
     def _expand(self, waypoints: tuple[Node, ...]) -> list[Node]:
+        for waypoint in waypoints:
+            if not (0 <= waypoint[0] <= self.c.blocks_x and 0 <= waypoint[1] <= self.c.blocks_y):
+                raise ValueError(f"route waypoint {waypoint} lies outside the town's junctions (i, j) with "
+                                 f"i in [0, {self.c.blocks_x}], j in [0, {self.c.blocks_y}]")
         nodes = [waypoints[0]]
         for target in waypoints[1:]:
             here = nodes[-1]

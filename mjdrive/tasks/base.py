@@ -15,6 +15,8 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from mjdrive.vehicle import Controls
+
 
 @dataclass(frozen=True)
 class ObservationSpec:
@@ -66,6 +68,18 @@ class StepResult:
     info: dict[str, float | str] = field(default_factory=dict)
 
 
+ACTION_MODES = ("discrete", "continuous")
+"""How a task that offers both takes its action: an index into its discrete actions, or CARLA's controls."""
+CONTROL_SPEC = ObservationSpec(names=("throttle", "steer", "brake"), low=(0.0, -1.0, 0.0), high=(1.0, 1.0, 1.0))
+"""The action of a task in ``action_mode="continuous"``: CARLA's controls, in this order (steer
+negative to the left)."""
+
+
+def check_action_mode(owner: str, mode: str) -> None:
+    if mode not in ACTION_MODES:
+        raise ValueError(f"{owner}.action_mode must be one of {ACTION_MODES}, got {mode!r}")
+
+
 # Why an episode ended, as the number a task writes into ``info["reason"]``.
 RUNNING, COLLISION, STOPPED, TIME_LIMIT, COMPLETED, OFF_ROAD, LEFT_MAP = range(7)
 REASONS = ("running", "collision", "stopped", "time limit", "completed", "off road", "left the map")
@@ -82,7 +96,8 @@ class Task(Protocol):
     observation_specs: dict[str, ObservationSpec | ImageSpec]
     observation_key: str                                    # the policy's main input
     policy_keys: tuple[str, ...]                            # every input the policy reads, observation_key first
-    num_actions: int
+    num_actions: int                                        # discrete actions (0 in continuous mode)
+    control_spec: ObservationSpec | None                    # CONTROL_SPEC in continuous mode, else None
     info_keys: tuple[str, ...]                              # the float entries of StepResult.info
     world: object                                           # its World
     on_control_step: Callable[[Task], None] | None          # called after every control period (films)
@@ -95,7 +110,7 @@ class Task(Protocol):
 
     def reset(self, seed: int, route: int | None = None) -> dict[str, np.ndarray]: ...
 
-    def step(self, action: int) -> StepResult: ...
+    def step(self, action) -> StepResult: ...
 
     def close(self) -> None: ...
 
@@ -105,7 +120,9 @@ class TaskBase:
 
     One decision (:meth:`step`):
 
-    1. check the action (an integer in [0, num_actions));
+    1. check the action: an integer in [0, num_actions), or, for a task in continuous mode
+       (``control_spec`` set), three floats within CARLA's ranges, passed on as
+       :class:`~mjdrive.vehicle.Controls`;
     2. ``apply(action)``: the task turns it into what its controllers follow;
     3. for each of ``controls_per_decision`` control periods: ``world.step(controls())``,
        then ``after_control_step()`` (the task's per-period bookkeeping; True ends the
@@ -120,6 +137,7 @@ class TaskBase:
 
     name: str = "task"
     on_control_step: Callable[[TaskBase], None] | None = None
+    control_spec: ObservationSpec | None = None  # CONTROL_SPEC for a task in continuous mode
     controls_per_decision: int = 1
     max_decisions: int = 1
 
@@ -149,10 +167,9 @@ class TaskBase:
         self.begin_episode(np.random.default_rng(seed), route)
         return self.observe()
 
-    def step(self, action: int) -> StepResult:
+    def step(self, action) -> StepResult:
         """One decision; see the class docstring."""
-        self.check_action(action)
-        self.apply(int(action))
+        self.apply(self.checked_action(action))
         for _ in range(self.controls_per_decision):
             self.world.step(self.controls())
             stop = self.after_control_step()
@@ -169,9 +186,13 @@ class TaskBase:
         info = {"reason": TIME_LIMIT if truncated else reason, **self.info()}
         return StepResult(observations, float(reward), reason != RUNNING, truncated, terms, info)
 
-    def check_action(self, action) -> None:
+    def checked_action(self, action) -> int | Controls:
+        """``action`` as ``apply`` takes it: an int index, or the :class:`Controls` of a continuous action."""
+        if self.control_spec is not None:
+            return continuous_controls(self.name, action)
         if not (isinstance(action, (int, np.integer)) and 0 <= action < self.num_actions):
             raise ValueError(f"{self.name} action must be an integer in [0, {self.num_actions - 1}], got {action!r}")
+        return int(action)
 
     # --- the parts a task supplies ------------------------------------------------------
 
@@ -179,8 +200,8 @@ class TaskBase:
         """Place the ego and whatever the episode needs, drawing from ``rng``."""
         raise NotImplementedError
 
-    def apply(self, action: int) -> None:
-        """Take up a checked ``action`` for the coming decision."""
+    def apply(self, action: int | Controls) -> None:
+        """Take up a checked ``action`` for the coming decision (Controls in continuous mode)."""
         raise NotImplementedError
 
     def controls(self):
@@ -214,6 +235,27 @@ class TaskBase:
         rig = getattr(self, "rig", None)
         if rig is not None:
             rig.close()
+
+
+def continuous_controls(task: str, action) -> Controls:
+    """The :class:`Controls` of a continuous action: a sequence of three finite numbers (throttle,
+    steer, brake) within :data:`CONTROL_SPEC`'s bounds; else a ValueError naming the entry and its range."""
+    values = np.asarray(action, dtype=np.float64).reshape(-1) if _numeric(action) else None
+    if values is None or values.shape != (CONTROL_SPEC.size,):
+        raise ValueError(f"{task} action must be (throttle, steer, brake), three numbers, got {action!r}")
+    for name, value, low, high in zip(CONTROL_SPEC.names, values, CONTROL_SPEC.low, CONTROL_SPEC.high):
+        if not (np.isfinite(value) and low <= value <= high):
+            raise ValueError(f"{task} action {name} must be in [{low:g}, {high:g}], got {float(value)!r}")
+    throttle, steer, brake = (float(v) for v in values)
+    return Controls(throttle=throttle, steer=steer, brake=brake)
+
+
+def _numeric(action) -> bool:
+    try:
+        np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        return False
+    return True
 
 
 def reject_route(task: TaskBase, route: int | None) -> None:

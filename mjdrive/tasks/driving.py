@@ -23,6 +23,16 @@ off: the braking policy does).
 
 Episodes end (terminated) on a collision, at the route's end, or off the road,
 and are truncated at ``max_seconds``.
+
+The town is ``town`` (a :class:`~mjdrive.roads.town.TownConfig`: blocks, pitch, lane
+width, ...; ``task.town.lane_width=3.0``); the routes 0-2 exist in every layout it accepts.
+The distances in the reward and the end (``lane_distance`` ...) are metres, not lane widths.
+
+``action_mode="continuous"`` (the driving task, not the supervisor) takes CARLA's
+controls directly, (throttle, steer, brake) in [0, 1] x [-1, 1] x [0, 1], for
+continuous-control learners: no speed limiter, the training rule still brakes
+for traffic when ``brake_for_traffic`` is on, and the guide reward is paid when
+the steer's nearest driving action is pi_sub's, as in the discrete mode.
 """
 
 from __future__ import annotations
@@ -34,7 +44,7 @@ import numpy as np
 from mjdrive.checks import check_interval, check_range
 from mjdrive.controllers import FollowerConfig, PurePursuit
 from mjdrive.perception import EgoState, PerceptionConfig, perceive
-from mjdrive.roads import wrap_angle
+from mjdrive.roads import TownConfig, make_town, wrap_angle
 from mjdrive.scene import SceneConfig
 from mjdrive.sensors import SensorConfig, SensorRig
 from mjdrive.tasks.actions import (
@@ -48,10 +58,12 @@ from mjdrive.tasks.actions import (
 from mjdrive.tasks.base import (
     COLLISION,
     COMPLETED,
+    CONTROL_SPEC,
     OFF_ROAD,
     RUNNING,
     ObservationSpec,
     TaskBase,
+    check_action_mode,
     decisions_in,
     observation_vector,
     start_on_route,
@@ -60,6 +72,7 @@ from mjdrive.tasks.base import (
 from mjdrive.tasks.braking import OBSERVATION_KEY as BRAKING_KEY
 from mjdrive.tasks.braking import braking_observation_spec
 from mjdrive.traffic import PedestrianConfig, TownTrafficConfig
+from mjdrive.vehicle import Controls
 from mjdrive.world import World
 
 OBSERVATION_KEY = "driving_observation"
@@ -67,7 +80,9 @@ OBSERVATION_KEY = "driving_observation"
 
 @dataclass(frozen=True)
 class DrivingConfig:
-    """The driving task (SI units); reward values from seed 000 eq. 5."""
+    """The driving task (SI units); reward values from seed 000 eq. 5. ``town`` is the town's
+    layout (:class:`~mjdrive.roads.town.TownConfig`, ``task.town.blocks_x=4``); the default is
+    seed 000's 3 x 3 town."""
 
     guide_reward: float = 1.0            # r(s, pi_sub(s)) for agreeing with the guide
     lane_distance: float = 2.0           # m: -20 beyond this |d|
@@ -83,6 +98,7 @@ class DrivingConfig:
     traffic: int = 10                    # other cars in town
     pedestrians: int = 0                 # walkers on the sidewalks
     observe_speed: bool = False          # add v to [coll, d, phi]
+    action_mode: str = "discrete"        # "discrete": Table I's actions; "continuous": CARLA's controls
     # Seed 000 takes phi as "the difference in yaw between waypoint and the
     # agent": the route's heading at a waypoint ahead (CARLA's waypoints lie a
     # few metres apart), not at the car's own projection, so a turn shows in
@@ -91,6 +107,7 @@ class DrivingConfig:
     brake_for_traffic: bool = True       # a rule brakes for the car or red light ahead (training)
     brake_headway: float = 6.0           # m: the rule's standstill gap, plus v^2 / (2 * 3 m/s^2)
     scenery_seed: int = 0
+    town: TownConfig = field(default_factory=TownConfig)  # the town's layout (blocks, pitch, lane width, ...)
     actions: ActionConfig = field(default_factory=ActionConfig)
     guide: FollowerConfig = field(default_factory=FollowerConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -104,12 +121,14 @@ class DrivingConfig:
         check_range("DrivingConfig.pedestrians", self.pedestrians, 0, 200, integer=True)
         check_range("DrivingConfig.lost_distance", self.lost_distance, 1.0, 20.0, "m")
         check_range("DrivingConfig.heading_preview", self.heading_preview, 0.0, 30.0, "m")
+        check_action_mode("DrivingConfig", self.action_mode)
         check_interval("DrivingConfig.lane/wrong-way distances", (self.lane_distance, self.wrong_way_distance),
                        0.0, 20.0, "m")
         self.actions.validate()
         self.guide.validate()
         self.sensors.validate()
         self.perception.validate()
+        self.town.validate()
 
 
 class DrivingTask(TaskBase):
@@ -127,10 +146,11 @@ class DrivingTask(TaskBase):
         cfg.validate()
         self.observation_specs = self.policy_specs(cfg)
         self.num_actions = len(self.actions)
+        self.control_spec = CONTROL_SPEC if cfg.action_mode == "continuous" else None
         traffic = None
         if cfg.traffic or cfg.pedestrians:
             traffic = TownTrafficConfig(vehicles=cfg.traffic, pedestrians=PedestrianConfig(count=cfg.pedestrians))
-        self.world = World("town", traffic=traffic, scene_config=SceneConfig(seed=cfg.scenery_seed))
+        self.world = World(make_town(cfg.town), traffic=traffic, scene_config=SceneConfig(seed=cfg.scenery_seed))
         self.rig = SensorRig(self.world, cfg.sensors) if self.senses_obstacles else None
         self.max_decisions = decisions_in(cfg.max_seconds, self.world.control_period)
         self._driving_steers = np.array([action_steer(a, cfg.actions) for a in DRIVING_ACTIONS])
@@ -166,14 +186,18 @@ class DrivingTask(TaskBase):
 
     # --- one decision: a Table I action for one control period -------------------------
 
-    def apply(self, action: int) -> None:
+    def apply(self, action: int | Controls) -> None:
         cfg, world = self.config, self.world
         speed = world.car.speed(world.data)
         guide = self.guide_action()
-        table_index = self.actions[action]
         braked = cfg.brake_for_traffic and self._traffic_ahead(speed)
-        self._step = {"guide": guide, "table_index": table_index, "braked": braked,
-                      "controls": table_controls(BRAKE if braked else table_index, speed, cfg.actions)}
+        if isinstance(action, Controls):  # continuous mode: the controls as given
+            table_index = DRIVING_ACTIONS[int(np.argmin(np.abs(self._driving_steers - action.steer)))]
+            controls = Controls(throttle=0.0, steer=action.steer, brake=1.0) if braked else action
+        else:
+            table_index = self.actions[action]
+            controls = table_controls(BRAKE if braked else table_index, speed, cfg.actions)
+        self._step = {"guide": guide, "table_index": table_index, "braked": braked, "controls": controls}
 
     def controls(self):
         return self._step["controls"]
@@ -257,6 +281,12 @@ class SupervisorConfig(DrivingConfig):
     pedestrians: int = 30
     max_seconds: float = 240.0
     brake_for_traffic: bool = False
+
+    def validate(self) -> None:
+        super().validate()
+        if self.action_mode != "discrete":
+            raise ValueError(f"SupervisorConfig.action_mode must be 'discrete' (the supervisor picks among "
+                             f"Table I's actions), got {self.action_mode!r}")
 
     @classmethod
     def deploying(cls, trained: DrivingConfig, **changes) -> SupervisorConfig:

@@ -28,6 +28,14 @@ car's centre leaving the road (over the curb on the right).
 Episodes end on a collision, a lane departure, the route's end, or after
 ``max_steps``. A camera cannot tell where a route turns, so the task drives
 the town's straight routes (3-6), through two intersections each, among traffic.
+The town is ``town`` (a :class:`~mjdrive.roads.town.TownConfig`: blocks, pitch, lane
+width, ...; ``task.town.lane_width=3.0``): the routes exist in every layout it accepts;
+``lane_reward_width`` and ``departure_distance`` are metres, not lane widths.
+
+``action_mode="continuous"`` takes CARLA's controls directly, (throttle, steer,
+brake) in [0, 1] x [-1, 1] x [0, 1], for continuous-control learners: the policy
+holds the speed itself (no PID, no easing off behind traffic), and the reward
+is the same.
 """
 
 from __future__ import annotations
@@ -40,18 +48,20 @@ import numpy as np
 from mjdrive.checks import check_range
 from mjdrive.controllers import FollowerConfig, SpeedPID
 from mjdrive.roads import wrap_angle
-from mjdrive.roads.town import STRAIGHT_ROUTES
+from mjdrive.roads.town import STRAIGHT_ROUTES, TownConfig, make_town
 from mjdrive.scene import SceneConfig
 from mjdrive.semantics import SemanticClass
 from mjdrive.sensors import SensorConfig, SensorRig
 from mjdrive.tasks.base import (
     COLLISION,
     COMPLETED,
+    CONTROL_SPEC,
     OFF_ROAD,
     RUNNING,
     ImageSpec,
     ObservationSpec,
     TaskBase,
+    check_action_mode,
     observation_vector,
     start_on_route,
     summed,
@@ -84,7 +94,8 @@ MASK_CLASSES: dict[str, tuple[SemanticClass, ...]] = {
 
 @dataclass(frozen=True)
 class PixelConfig:
-    """The camera steering task (SI units); seed 003's values where it gives them."""
+    """The camera steering task (SI units); seed 003's values where it gives them. ``town`` is the
+    town's layout (:class:`~mjdrive.roads.town.TownConfig`, ``task.town.lane_width=3.0``)."""
 
     steering_bins: int = 13              # seed 003: thirteen steering commands ...
     max_steer: float = 0.75              # ... spanning -0.75 to +0.75 (CARLA steer)
@@ -112,7 +123,9 @@ class PixelConfig:
     follow_traffic: bool = True          # the speed controller slows behind the car or red light ahead
     control_period: float = 0.05         # s: the camera and controllers run at 20 Hz (seed 003 VI) ...
     action_repeat: int = 1               # ... and a decision holds for this many periods
+    action_mode: str = "discrete"        # "discrete": the steering bins and the PID; "continuous": CARLA's controls
     scenery_seed: int = 0
+    town: TownConfig = field(default_factory=TownConfig)  # the town's layout (blocks, pitch, lane width, ...)
     speed_control: FollowerConfig = field(default_factory=FollowerConfig)  # its speed_kp / speed_ki
     idm: IDMConfig = field(default_factory=IDMConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -145,8 +158,10 @@ class PixelConfig:
         check_range("PixelConfig.command_distance", self.command_distance, 0.0, 100.0, "m")
         if not self.routes or any(r not in range(7) for r in self.routes):
             raise ValueError(f"PixelConfig.routes must be town route indices in [0, 6], got {self.routes!r}")
+        check_action_mode("PixelConfig", self.action_mode)
         self.speed_control.validate()
         self.sensors.validate()
+        self.town.validate()
 
 
 def junction_commands(route) -> list[tuple[float, float, int]]:
@@ -183,9 +198,11 @@ class PixelTask(TaskBase):
         self.observation_specs = self.policy_specs(cfg)
         self.steers = steering_values(cfg)
         self.num_actions = cfg.steering_bins
+        self.control_spec = CONTROL_SPEC if cfg.action_mode == "continuous" else None
+        self._given: Controls | None = None  # the continuous mode's controls for this decision
         sensors = replace(cfg.sensors, camera_width=cfg.image_size, camera_height=cfg.image_size)
         traffic = TownTrafficConfig(vehicles=cfg.traffic) if cfg.traffic else None
-        self.world = World("town", control_period=cfg.control_period, traffic=traffic,
+        self.world = World(make_town(cfg.town), control_period=cfg.control_period, traffic=traffic,
                            scene_config=SceneConfig(seed=cfg.scenery_seed))
         self.rig = SensorRig(self.world, sensors)
         self.speed_pid = SpeedPID(cfg.speed_control)
@@ -233,11 +250,16 @@ class PixelTask(TaskBase):
 
     # --- one decision: a steering bin (0 = full left) held for action_repeat periods ----
 
-    def apply(self, action: int) -> None:
-        self._steer = float(self.steers[action])
+    def apply(self, action: int | Controls) -> None:
+        if isinstance(action, Controls):
+            self._given, self._steer = action, action.steer
+        else:
+            self._steer = float(self.steers[action])
         self._collided = False
 
     def controls(self) -> Controls:
+        if self._given is not None:
+            return self._given
         world = self.world
         speed = world.car.speed(world.data)
         throttle, brake = self.speed_pid.pedals(self._target_speed(speed), speed, world.control_period)

@@ -2,7 +2,8 @@
 
 The car starts at one corner of the town (by node (0, 0), heading east along
 the town's south street) and must reach the far
-corner (node (3, 3)) along the streets without hitting anything: the curbs,
+corner (node (3, 3) in the default town, (blocks_x, blocks_y) in ``town``, the
+task's :class:`~mjdrive.roads.town.TownConfig`) along the streets without hitting anything: the curbs,
 and the parked cars and traffic cones spread over the streets at each reset
 (seed 001's car must "follow the path or the road without hitting any
 obstacles"). It sees three beams (straight ahead and 30 degrees either side,
@@ -31,6 +32,12 @@ Options beyond seed 001 (its behaviour is the default):
 * ``start="far_corner"``: the car starts by the far corner (node (3, 3), heading
   west along the north street) and the destination is ``goal`` mirrored through
   the town's centre (node (0, 0) by default): the corner start's trip the other way.
+* ``town``: the town's layout (``task.town.blocks_x=4``, ``task.town.lane_width=3.0``,
+  ...). ``goal`` is a junction (i, j), a negative index counting from the far edge
+  (the default (-1, -1) is the far corner of any layout); the parked cars and cones
+  stand on the layout's streets. A layout whose distances exceed the inputs' bounds
+  (``max_distance``, and ``max_route_distance`` with route guidance) is refused: the
+  inputs would saturate; raise the bound (a new policy input) for it.
 
 Actions (seed 001 Table 4-1) turn a heading command: keep it, +20 degrees
 (right, as in the paper's table) or -20 degrees (left); a steering loop at the
@@ -55,7 +62,7 @@ import numpy as np
 
 from mjdrive.checks import check_range
 from mjdrive.controllers import FollowerConfig, SpeedPID
-from mjdrive.roads import TownConfig, wrap_angle
+from mjdrive.roads import TownConfig, make_town, wrap_angle
 from mjdrive.roads.network import StreetGraph
 from mjdrive.scene import SceneConfig
 from mjdrive.sensors import SensorConfig, SensorRig
@@ -78,9 +85,10 @@ OBSERVATION_KEY = "rays_observation"
 KEEP, RIGHT, LEFT = 0, 1, 2
 RAY_ACTIONS = ("keep heading", "turn right 20 deg", "turn left 20 deg")  # seed 001 Table 4-1: 0, +20, -20
 _TURN = {KEEP: 0.0, RIGHT: -1.0, LEFT: 1.0}  # sign of the heading change (+ = left, counter-clockwise)
-_CORNER_LANE = "street (0, 0)->(1, 0)"  # the corner start: heading east along the town's south edge
-_FAR_CORNER_LANE = "street (3, 3)->(2, 3)"  # the far corner's: heading west along the north edge
-_START_NODES = {"corner": (0, 0), "far_corner": (3, 3)}
+# The corner starts' nodes, and their lanes: from (0, 0) east along the town's south edge, and
+# from the far corner (blocks_x, blocks_y) west along the north edge (-1: counted from the far edge).
+_START_NODES = {"corner": (0, 0), "far_corner": (-1, -1)}
+_START_STEPS = {"corner": (1, 0), "far_corner": (-1, 0)}
 GUIDANCE_NAMES = {  # the observation's entries after the three beams, by RayConfig.guidance
     "bearing": ("bearing", "distance"),
     "route": ("route_bearing", "route_distance"),
@@ -90,7 +98,8 @@ GUIDANCE_NAMES = {  # the observation's entries after the three beams, by RayCon
 
 @dataclass(frozen=True)
 class RayConfig:
-    """The destination-seeking task (SI units); seed 001's rewards and actions."""
+    """The destination-seeking task (SI units); seed 001's rewards and actions. ``town`` is the
+    town's layout (:class:`~mjdrive.roads.town.TownConfig`); ``goal`` and the corner starts follow it."""
 
     hit_reward: float = -5.0            # seed 001: hitting an obstacle
     goal_reward: float = 2.5            # reaching the destination
@@ -103,7 +112,8 @@ class RayConfig:
     decision_period: float = 0.4        # s per action (8 steering updates at 20 Hz)
     steer_gain: float = 3.0             # CARLA steer per rad of heading error (19 of 20 deg in 1.2 s)
     max_heading_lead: float = np.radians(60.0)  # rad the command may lead the car's heading
-    goal: tuple[int, int] = (3, 3)      # town node of the destination: the far corner
+    goal: tuple[int, int] = (-1, -1)    # town node (i, j) of the destination, negative from the far
+                                        # edge: (-1, -1) is the far corner, (3, 3) in the default town
     start: str = "corner"               # "corner": by node (0, 0), heading east; "anywhere": any street lane;
                                         # "far_corner": by node (3, 3), heading west, to the mirrored goal
     start_heading: float = 0.05         # rad: the start heading's spread about the lane's
@@ -124,6 +134,7 @@ class RayConfig:
     goal_range: tuple[float, float] = (0.0, 0.0)  # m of route from the start to a drawn goal; (0, 0): goal
     round_trip: bool = False            # on reaching the destination, head back to the start's corner
     scenery_seed: int = 0
+    town: TownConfig = field(default_factory=TownConfig)  # the town's layout (blocks, pitch, lane width, ...)
     speed_control: FollowerConfig = field(default_factory=FollowerConfig)
 
     def validate(self) -> None:
@@ -150,9 +161,44 @@ class RayConfig:
             raise ValueError(f"RayConfig.progress must be 'straight' or 'route', got {self.progress!r}")
         if (len(self.goal_range) != 2 or not 0.0 <= self.goal_range[0] <= self.goal_range[1] <= 10_000.0):
             raise ValueError(f"RayConfig.goal_range must be (lo, hi) m with 0 <= lo <= hi, got {self.goal_range!r}")
-        if len(self.goal) != 2 or any(not (0 <= g <= 3) for g in self.goal):
-            raise ValueError(f"RayConfig.goal must be a town node (i, j) with i, j in [0, 3], got {self.goal!r}")
+        self.town.validate()
+        try:
+            self.town.node(self.goal)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"RayConfig.goal: {error}") from None
         self.speed_control.validate()
+
+
+def _check_input_bounds(config: RayConfig, network, graph: StreetGraph) -> None:
+    """Refuse a town whose distances exceed the observation's bounds (they would be clipped, so
+    the policy's input would saturate): the straight-line distance from any point of the road to
+    any junction (a destination) against ``max_distance``, and the street-route distance against
+    ``max_route_distance`` where the observation holds them."""
+    names = GUIDANCE_NAMES[config.guidance]
+    if "distance" in names:
+        corners = []
+        for rect in network.layout.road:  # the town's road is rectangles; the road's farthest points are corners
+            c, s = np.cos(rect.yaw), np.sin(rect.yaw)
+            for a, b in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+                u, v = 0.5 * a * rect.length, 0.5 * b * rect.width
+                corners.append((rect.x + c * u - s * v, rect.y + s * u + c * v))
+        gaps = np.array(corners)[:, None, :] - graph.centres[None]
+        farthest = float(np.hypot(gaps[..., 0], gaps[..., 1]).max())
+        if farthest > config.max_distance:
+            raise ValueError(f"RayConfig.max_distance ({config.max_distance:g} m) is shorter than the farthest a "
+                             f"point of this town's roads lies from a junction ({farthest:.1f} m): the distance "
+                             f"input would saturate; set task.max_distance={np.ceil(farthest):g} or more (a new "
+                             "policy input) or use a smaller town")
+    if "route_distance" in names:
+        # Along a street of length L between junctions a and b the route to g is the shorter of
+        # t + d(a, g) and L - t + d(b, g): at most (L + d(a, g) + d(b, g)) / 2.
+        a, b = graph.edges[:, 0], graph.edges[:, 1]
+        longest = float((0.5 * (graph.edge_length[:, None] + graph.distance[a] + graph.distance[b])).max())
+        if longest > config.max_route_distance:
+            raise ValueError(f"RayConfig.max_route_distance ({config.max_route_distance:g} m) is shorter than this "
+                             f"town's longest street route ({longest:.1f} m): the route distance input would "
+                             f"saturate; set task.max_route_distance={np.ceil(longest):g} or more (a new policy "
+                             "input) or use a smaller town")
 
 
 class RayTask(TaskBase):
@@ -168,7 +214,9 @@ class RayTask(TaskBase):
         self.config = cfg = config or RayConfig()
         cfg.validate()
         self.observation_specs = self.policy_specs(cfg)
-        self.world = world = World("town", mocap_cars=cfg.parked_cars, cones=cfg.cones,
+        network = make_town(cfg.town)
+        _check_input_bounds(cfg, network, network.street_graph)  # before the scene is compiled
+        self.world = world = World(network, mocap_cars=cfg.parked_cars, cones=cfg.cones,
                                    scene_config=SceneConfig(seed=cfg.scenery_seed))
         self.rig = SensorRig(world, SensorConfig(ray_height=cfg.ray_height, ray_low_height=cfg.curb_ray_height,
                                                  ray_level=True, ray_range=cfg.ray_range))
@@ -176,11 +224,15 @@ class RayTask(TaskBase):
         self.controls_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
         self.max_decisions = cfg.max_decisions
         self.graph: StreetGraph = world.network.street_graph
-        self._set_goal(cfg.goal)
+        self._set_goal(cfg.town.node(cfg.goal))
         self._home = self._goal_index
         self._streets = [lane for lane in world.network.lanes if lane.name.startswith("street")]
-        self._start_lanes = {"corner": next(lane for lane in self._streets if lane.name == _CORNER_LANE),
-                             "far_corner": next(lane for lane in self._streets if lane.name == _FAR_CORNER_LANE)}
+        self._start_nodes = {start: cfg.town.node(node) for start, node in _START_NODES.items()}
+        self._start_lanes = {}
+        for start, (i, j) in self._start_nodes.items():
+            step = _START_STEPS[start]
+            name = f"street {(i, j)}->{(i + step[0], j + step[1])}"
+            self._start_lanes[start] = next(lane for lane in self._streets if lane.name == name)
         self._heading_command = 0.0
         self._distance = self._previous_distance = 0.0
         self._route_distance = self._previous_route_distance = 0.0
@@ -232,17 +284,16 @@ class RayTask(TaskBase):
 
     def _set_goal(self, node) -> None:
         self._goal_index = self.graph.index(node)
-        self.goal = np.array(node, dtype=float) * TownConfig().pitch  # nodes sit at (i, j) x pitch
+        self.goal = self.graph.centres[self._goal_index].copy()  # the junction's centre, (i, j) x pitch
 
     def _choose_goal(self, rng: np.random.Generator, start: np.ndarray) -> None:
         """The episode's destination and, for a round trip, its other end (the start's corner)."""
         cfg, graph = self.config, self.graph
-        goal = cfg.goal
-        if cfg.start == "far_corner":
-            top = graph.centres.max(axis=0) / TownConfig().pitch
-            goal = (round(top[0]) - goal[0], round(top[1]) - goal[1])
-        if cfg.start in _START_NODES:
-            home = graph.index(_START_NODES[cfg.start])
+        goal = cfg.town.node(cfg.goal)
+        if cfg.start == "far_corner":  # mirrored through the town's centre
+            goal = (cfg.town.blocks_x - goal[0], cfg.town.blocks_y - goal[1])
+        if cfg.start in self._start_nodes:
+            home = graph.index(self._start_nodes[cfg.start])
         else:
             home = int(np.argmin(np.hypot(*(graph.centres - start).T)))  # the junction nearest the start
         if cfg.goal_range != (0.0, 0.0):
