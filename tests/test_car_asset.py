@@ -94,7 +94,7 @@ def test_brake_holds_on_a_10_degree_slope():
     mujoco.mj_step(model, data, nstep=200)  # 1 s to settle onto the slope
     start = position(data)
     mujoco.mj_step(model, data, nstep=1000)  # 5 s
-    # A few mm of creep: the tyres' soft contacts, not the brakes (the wheels turn < 0.1 mm).
+    # About 20 mm of creep in 5 s: the tyres' soft contacts, not the brakes (the wheels turn < 0.1 mm).
     assert np.linalg.norm((position(data) - start)[:2]) < 0.05
     assert abs(forward_speed(data)) < 0.01
     brake(data, 0.0)  # and without the brake the car rolls back down

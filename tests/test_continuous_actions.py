@@ -52,8 +52,9 @@ def test_a_bad_continuous_action_names_the_control_and_its_range():
         task.step((1.5, 0.0, 0.0))
     with pytest.raises(ValueError, match=r"driving action steer must be in \[-1, 1\]"):
         task.step((0.0, float("nan"), 0.0))
-    with pytest.raises(ValueError, match=r"\(throttle, steer, brake\), three numbers"):
-        task.step(2)
+    for wrong in (2, np.zeros((1, 3)), ["1", "0", "0"]):  # a number, a batch of one, strings
+        with pytest.raises(ValueError, match=r"\(throttle, steer, brake\), three numbers"):
+            task.step(wrong)
     with pytest.raises(ValueError, match="action_mode must be one of"):
         DrivingConfig(action_mode="analog").validate()
 

@@ -1,7 +1,9 @@
 """Seed 002's highway policy learns: a short Double DQN run outlasts uniform-random meta-actions.
 
-Its own file, the suite's longest test (about 4 minutes), so that ``pytest -n 2 --dist loadfile``
-runs it beside the other training tests.
+Its own file, the suite's longest test (4-10 minutes), so that ``pytest -n 2 --dist loadfile``
+runs it beside the braking learning check. Both are left out of the default run (marker
+``learning``, deselected in pyproject.toml's addopts) to keep it under 8 minutes:
+``python -m pytest -q -m learning`` runs them.
 """
 
 import pytest
@@ -15,7 +17,7 @@ from mjdrive.tasks import task_config
 from mjdrive.tasks.base import TIME_LIMIT
 
 
-@pytest.mark.slow
+@pytest.mark.learning  # about 5 minutes: python -m pytest -q -m learning
 def test_short_highway_run_outlasts_the_random_policy(tmp_path):
     # At 6000 decisions the policy did not outlast random yet; at 12000 it drove 34.0 s against 26.8.
     overrides = {"run.frames": "12000", "run.eval_interval": "100000", "run.checkpoint_interval": "100000",

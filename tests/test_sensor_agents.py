@@ -132,7 +132,8 @@ def test_the_ray_actor_has_seed_001s_30_unit_layer():
 
 @pytest.mark.parametrize("task, algo, name, overrides", [
     ("pixels", "ddqn", "pixels_masks64_ddqn_seed0.pt", PIXEL_CONFIGS["masks64"]),  # issue 15's configuration
-    ("rays", "dqn", "rays_dqn_seed0.pt", ()),
+    # Made when RayConfig.goal was written (3, 3); (-1, -1), today's default, is the same far corner.
+    ("rays", "dqn", "rays_dqn_seed0.pt", ("task.goal=[3,3]",)),
 ])
 def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo, name, overrides):
     from agents.learner.policies import task_config_of

@@ -30,6 +30,9 @@ def test_every_town_task_takes_the_layout_as_dotted_overrides_and_names_a_bad_va
         override(config_class(), {"town.blocks_x": "2"})
     with pytest.raises(ValueError, match=r"TownConfig\.lane_width must be in \[2\.5, 5\], got 9"):
         override(config_class(), {"town.lane_width": "9"})
+    for field, value in (("crosswalk_width", "-3"), ("margin", "-30"), ("curb_height", "-0.5"), ("line_width", "10")):
+        with pytest.raises(ValueError, match=rf"TownConfig\.{field} must be in \["):
+            override(config_class(), {f"town.{field}": value})
     with pytest.raises(ValueError, match=r"unknown config key 'town.block_x': TownConfig has blocks_x, blocks_y"):
         override(config_class(), {"town.block_x": "4"})
     # A policy file records the layout among its flat task config and gives it back; one written

@@ -19,7 +19,7 @@ from mjdrive.tasks.base import STOPPED
 FAST = {"task.ground_truth": "true", "run.eval_interval": "100000", "run.checkpoint_interval": "100000"}
 
 
-@pytest.mark.slow
+@pytest.mark.learning  # about 5 minutes: python -m pytest -q -m learning
 def test_small_braking_run_beats_the_random_policy(tmp_path):
     result = train("braking", "ddqn", 0, tmp_path / "run", {**FAST, "run.frames": "30000"}, progress=False)
     actor, policy = load_actor(tmp_path / "run" / "policy.pt", "braking")

@@ -189,7 +189,11 @@ class RouteEvaluation:
             policy = load_supervisor(args.braking, args.driving, TTCBrakeConfig(enabled=args.ttc_brake))
             return overridden(record, policy, args, args.driving)
         if args.guide:
-            return Policy(record.name, None, _task_overridden(task_config(record.name), args), "guide")
+            config = _task_overridden(task_config(record.name), args)
+            if config.action_mode != "discrete":
+                raise ValueError("--guide drives with the discrete driving actions: it takes no "
+                                 f"task.action_mode={config.action_mode}")
+            return Policy(record.name, None, config, "guide")
         return load_policy(record, args)
 
 

@@ -66,6 +66,10 @@ class TownConfig:
         check_range("TownConfig.corner_radius", self.corner_radius, 1.0, 20.0)
         # The sidewalk's centre line rounds a corner at corner_radius - sidewalk_width / 2.
         check_range("TownConfig.sidewalk_width", self.sidewalk_width, 0.5, 2.0 * self.corner_radius - 0.5)
+        check_range("TownConfig.crosswalk_width", self.crosswalk_width, 0.5, 10.0, "m")
+        check_range("TownConfig.margin", self.margin, 0.0, 200.0, "m")
+        check_range("TownConfig.curb_height", self.curb_height, 0.02, 0.5, "m")
+        check_range("TownConfig.line_width", self.line_width, 0.05, min(0.5, 0.5 * self.lane_width), "m")
         min_pitch = 2 * self.stop_distance + 2 * self.crosswalk_width + 10.0
         check_range("TownConfig.pitch", self.pitch, min_pitch, 500.0)
 

@@ -70,12 +70,14 @@ class StepResult:
 
 ACTION_MODES = ("discrete", "continuous")
 """How a task that offers both takes its action: an index into its discrete actions, or CARLA's controls."""
+# An action vector's names and bounds have the shape of an observation's, so the same spec class.
 CONTROL_SPEC = ObservationSpec(names=("throttle", "steer", "brake"), low=(0.0, -1.0, 0.0), high=(1.0, 1.0, 1.0))
 """The action of a task in ``action_mode="continuous"``: CARLA's controls, in this order (steer
 negative to the left)."""
 
 
 def check_action_mode(owner: str, mode: str) -> None:
+    """Refuse an ``action_mode`` outside :data:`ACTION_MODES`, naming ``owner``'s field."""
     if mode not in ACTION_MODES:
         raise ValueError(f"{owner}.action_mode must be one of {ACTION_MODES}, got {mode!r}")
 
@@ -96,7 +98,7 @@ class Task(Protocol):
     observation_specs: dict[str, ObservationSpec | ImageSpec]
     observation_key: str                                    # the policy's main input
     policy_keys: tuple[str, ...]                            # every input the policy reads, observation_key first
-    num_actions: int                                        # discrete actions (0 in continuous mode)
+    num_actions: int                                        # discrete actions; unused when control_spec is set
     control_spec: ObservationSpec | None                    # CONTROL_SPEC in continuous mode, else None
     info_keys: tuple[str, ...]                              # the float entries of StepResult.info
     world: object                                           # its World
@@ -239,8 +241,9 @@ class TaskBase:
 
 def continuous_controls(task: str, action) -> Controls:
     """The :class:`Controls` of a continuous action: a sequence of three finite numbers (throttle,
-    steer, brake) within :data:`CONTROL_SPEC`'s bounds; else a ValueError naming the entry and its range."""
-    values = np.asarray(action, dtype=np.float64).reshape(-1) if _numeric(action) else None
+    steer, brake), shape (3,), within :data:`CONTROL_SPEC`'s bounds; else a ValueError naming the entry
+    and its range."""
+    values = np.asarray(action) if _numeric(action) else None
     if values is None or values.shape != (CONTROL_SPEC.size,):
         raise ValueError(f"{task} action must be (throttle, steer, brake), three numbers, got {action!r}")
     for name, value, low, high in zip(CONTROL_SPEC.names, values, CONTROL_SPEC.low, CONTROL_SPEC.high):
@@ -251,11 +254,11 @@ def continuous_controls(task: str, action) -> Controls:
 
 
 def _numeric(action) -> bool:
+    """Whether ``action`` is numbers (not strings or objects), whatever its shape."""
     try:
-        np.asarray(action, dtype=np.float64)
+        return np.asarray(action).dtype.kind in "iuf"
     except (TypeError, ValueError):
         return False
-    return True
 
 
 def reject_route(task: TaskBase, route: int | None) -> None:
