@@ -32,7 +32,7 @@ import numpy as np
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
 from agents.evaluation.episodes import EVAL_SEED, Summary, episode_seeds, run_episodes, summarise
 from agents.evaluation.latency import pixel_latency
-from agents.evaluation.report import plot_collision_rate, table
+from agents.evaluation.report import plot_collision_rate, plot_seed_spread, table
 from agents.learner.checkpoints import load_policy_file
 from agents.learner.config import PIXEL_CONFIGS
 from agents.learner.experiments import train_run
@@ -155,6 +155,11 @@ def main() -> None:
     plot_collision_rate(plots / name, {" ".join(map(str, job)): run_dir(*job) / "train.csv" for job in jobs},
                         "pixels: collision rate over training (last 20 episodes)")
     print(f"plot         {plots / name}")
+    spread = f"pixels_seeds_{'_'.join(args.configs)}.png"
+    plot_seed_spread(plots / spread, {f"{config} {algo}": [run_dir(config, algo, seed) for seed in args.seeds]
+                                      for config in args.configs for algo in args.algos},
+                     "pixels: learning curves, mean and range over seeds")
+    print(f"plot         {plots / spread}")
     print(f"rerun        python scripts/pixels_dqn_ddqn.py --configs {' '.join(args.configs)} --algos "
           f"{' '.join(args.algos)} --seeds {' '.join(map(str, args.seeds))} --episodes {args.episodes} "
           f"--eval-seed {args.eval_seed} --policy {args.policy}")

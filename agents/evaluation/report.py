@@ -158,6 +158,35 @@ def plot_collision_rate(path: Path, runs: dict[str, Path], title: str) -> None:
     _save(plt, fig, path)
 
 
+def plot_seed_spread(path: Path, groups: dict[str, list[Path]], title: str) -> None:
+    """Learning curves over training seeds: for each group (an algorithm, its runs' directories), the
+    mean and the min-max range over its runs of the episode return (``train.csv``'s mean of the last
+    20 episodes, on a common frame grid) and of the in-training evaluations' success (``eval.csv``)."""
+    plt, fig = _figure(6.4, 6.0)
+    ax_return, ax_success = fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2)
+    for (label, runs), color in zip(groups.items(), ("tab:blue", "tab:orange", "tab:green", "tab:red")):
+        for ax, name, column, scale in ((ax_return, "train.csv", "mean_return_20", 1.0),
+                                        (ax_success, "eval.csv", "success", 100.0)):
+            curves = [read_csv(run / name) for run in runs]
+            end = min(curve[-1]["frames"] for curve in curves)
+            frames = np.linspace(0.0, end, 200) if name == "train.csv" else np.array(
+                [r["frames"] for r in curves[0] if r["frames"] <= end])
+            values = np.array([np.interp(frames, [r["frames"] for r in c], [scale * r[column] for r in c])
+                               for c in curves])
+            ax.plot(frames, values.mean(axis=0), color=color, lw=1.4, marker="o" if name == "eval.csv" else None,
+                    label=f"{label}: mean of {len(runs)} seeds")
+            ax.fill_between(frames, values.min(axis=0), values.max(axis=0), color=color, alpha=0.2)
+    ax_return.set_ylabel("episode return (mean of the last 20)")
+    ax_return.set_title(title)
+    ax_success.set_xlabel("frames (decisions)")
+    ax_success.set_ylabel("in-training evaluation: success (%)")
+    ax_success.set_ylim(-5, 105)
+    for ax in (ax_return, ax_success):
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=7)
+    _save(plt, fig, path)
+
+
 def plot_density(path: Path, success: dict[str, dict[int, float]], paper: dict[int, float], title: str) -> None:
     """Success rate (%) against traffic count for each policy, with the paper's."""
     plt, fig = _figure()
