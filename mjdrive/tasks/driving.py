@@ -192,7 +192,7 @@ class DrivingTask(TaskBase):
         guide = self.guide_action()
         braked = cfg.brake_for_traffic and self._traffic_ahead(speed)
         if isinstance(action, Controls):  # continuous mode: the controls as given
-            table_index = DRIVING_ACTIONS[int(np.argmin(np.abs(self._driving_steers - action.steer)))]
+            table_index = DRIVING_ACTIONS[self._nearest_action(action.steer)]
             controls = Controls(throttle=0.0, steer=action.steer, brake=1.0) if braked else action
         else:
             table_index = self.actions[action]
@@ -244,6 +244,10 @@ class DrivingTask(TaskBase):
         the pure-pursuit controller's."""
         world = self.world
         steer = self._guide.steer(world.car.pose(world.data), world.car.speed(world.data), world.progress)
+        return self._nearest_action(steer)
+
+    def _nearest_action(self, steer: float) -> int:
+        """The driving action (index into DRIVING_ACTIONS) whose CARLA steer is nearest ``steer``."""
         return int(np.argmin(np.abs(self._driving_steers - steer)))
 
     # --- what the ego sees --------------------------------------------------------------
