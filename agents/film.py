@@ -119,9 +119,11 @@ def highway_film_task(task_config, config: RolloutConfig):
 
 
 def pixels_film_task(task_config, config: RolloutConfig):
-    """The pixel policy on ``config.route`` (a straight route) from its start, among ``config.traffic`` cars."""
-    if config.route not in STRAIGHT_ROUTES:
-        raise ValueError(f"the pixel policy drives the straight routes {STRAIGHT_ROUTES}, got --route {config.route}")
+    """The pixel policy on ``config.route`` from its start, among ``config.traffic`` cars: a straight
+    route, or any town route for a policy told the junction command (``task.command``)."""
+    if not task_config.command and config.route not in STRAIGHT_ROUTES:
+        raise ValueError(f"the pixel policy drives the straight routes {STRAIGHT_ROUTES} (any town route with the "
+                         f"junction command, task.command), got --route {config.route}")
     # The task's own limit lies past the film's end, so the film ends the run, not a truncation.
     steps = math.ceil(config.seconds / (task_config.control_period * task_config.action_repeat)) + 2
     return replace(task_config, routes=(config.route,), random_start=False, max_steps=steps,

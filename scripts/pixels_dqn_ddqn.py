@@ -126,7 +126,7 @@ def main() -> None:
         baselines = list(pool.map(random_row, args.configs, [args.episodes] * len(args.configs),
                                   [args.eval_seed] * len(args.configs)))
     print(f"{args.policy} policies; {args.episodes} evaluation episodes per policy from seed {args.eval_seed}, "
-          f"the same for all; mean ± spread over {len(args.seeds)} seeds")
+          f"the same for all; mean ± sample standard deviation over {len(args.seeds)} seeds")
     print("| configuration | algorithm | " + " | ".join(name.replace("_", " ") for name, _, _ in MEASURES) + " |")
     print("|---|---|" + "---|" * len(MEASURES))
     for config in args.configs:
@@ -134,8 +134,9 @@ def main() -> None:
             cells = []
             for name, scale, unit in MEASURES:
                 values = np.array([scores[(config, algo, s)][name] for s in args.seeds]) * scale
-                cells.append(f"{values.mean():.2f} ± {values.std():.2f}{unit}" if unit == " m"
-                             else f"{values.mean():.1f} ± {values.std():.1f}{unit}")
+                spread = values.std(ddof=1) if len(values) > 1 else 0.0  # the sample standard deviation
+                cells.append(f"{values.mean():.2f} ± {spread:.2f}{unit}" if unit == " m"
+                             else f"{values.mean():.1f} ± {spread:.1f}{unit}")
             print(f"| {config} | {algo} | " + " | ".join(cells) + " |")
     print("\nper run, and uniform-random steering on the same episodes")
     rows = [(f"{config} {algo} seed {seed}", Summary(**scores[(config, algo, seed)])) for config, algo, seed in jobs]

@@ -12,26 +12,28 @@ import mjdrive  # noqa: F401
 from agents.learner.checkpoints import CheckpointError, PolicyFile
 from agents.learner.config import PIXEL_CONFIGS
 from agents.learner.dqn import SoftmaxSampling, make_actor, make_buffer
-from agents.learner.networks import RandomShift, build_q_network
-from agents.learner.policies import actor_from_policy, load_actor
+from agents.learner.networks import RandomShift, build_q_network, joined_vector_spec
+from agents.learner.policies import POLICY_DIR, actor_from_policy, load_actor, task_config_of
 from agents.registry import train_config
 from mjdrive.configs import flatten, parse_overrides
 from mjdrive.envs import make_env
-from mjdrive.tasks import PixelConfig, PixelTask
+from mjdrive.roads import wrap_angle
+from mjdrive.tasks import PixelConfig, PixelTask, make_task
+from mjdrive.tasks.pixels import COMMAND_KEY, COMMANDS, GO_STRAIGHT, SPEED_KEY, TURN_LEFT, junction_commands
 from mjdrive.tasks.pixels import OBSERVATION_KEY as PIXELS
-from mjdrive.tasks.pixels import SPEED_KEY
 
 
-def pixel_policy_file(network: str = "cnn", seed: int = 0) -> PolicyFile:
+def pixel_policy_file(network: str = "cnn", seed: int = 0, overrides: dict | None = None) -> PolicyFile:
     torch.manual_seed(seed)
-    config = train_config("pixels")
+    config = train_config("pixels", overrides)
+    keys = list(PixelTask.input_keys(config.task))
     specs = PixelTask.policy_specs(config.task)
-    image, speed = specs[PIXELS], specs[SPEED_KEY]
-    q = build_q_network(network, [image, speed], 13, (256, 32)).eval()
-    return PolicyFile(task="pixels", algo="ddqn", observation_key=PIXELS, observation_names=list(speed.names),
-                      low=list(speed.low), high=list(speed.high), num_actions=13, hidden=[256, 32],
+    image, vector = specs[PIXELS], joined_vector_spec([specs[k] for k in keys[1:]])
+    q = build_q_network(network, [image, vector], 13, (256, 32)).eval()
+    return PolicyFile(task="pixels", algo="ddqn", observation_key=PIXELS, observation_names=list(vector.names),
+                      low=list(vector.low), high=list(vector.high), num_actions=13, hidden=[256, 32],
                       state_dict=q.state_dict(), config=flatten(config), command="test", seed=seed, frames=0,
-                      episodes=0, network=network, input_keys=[PIXELS, SPEED_KEY], image_shape=list(image.shape))
+                      episodes=0, network=network, input_keys=keys, image_shape=list(image.shape))
 
 
 def frames(n: int = 8, seed: int = 0) -> TensorDict:
@@ -87,6 +89,49 @@ def test_a_pixel_checkpoint_that_does_not_fit_is_refused(tmp_path):
     small.save(tmp_path / "small.pt")
     with pytest.raises(CheckpointError, match=r"image \[1, 128, 128\] does not match"):
         load_actor(tmp_path / "small.pt", "pixels")
+
+
+def test_a_pixel_policy_with_the_command_input_loads_and_its_q_values_read_the_command(tmp_path):
+    pixel_policy_file("cnn_seed003", overrides={"task.command": "true", "task.image_size": "64"}).save(
+        tmp_path / "command.pt")
+    actor, policy = load_actor(tmp_path / "command.pt", "pixels")
+    assert policy.input_keys == [PIXELS, SPEED_KEY, COMMAND_KEY]
+    n = 4
+    images = torch.randint(0, 256, (n, 1, 64, 64), dtype=torch.uint8, generator=torch.Generator().manual_seed(0))
+    values = []
+    for command in range(len(COMMANDS)):
+        one_hot = torch.eye(len(COMMANDS))[command].expand(n, -1)
+        td = actor(TensorDict({PIXELS: images, SPEED_KEY: torch.full((n, 1), 5.0), COMMAND_KEY: one_hot}, [n]))
+        values.append(td["action_value"])
+    assert all(not torch.allclose(values[0], other) for other in values[1:])  # the command reaches the network
+
+
+def test_the_branched_network_gives_the_q_values_of_the_commands_head_and_needs_the_command():
+    config = train_config("pixels", {"task.command": "true", "task.image_size": "64"})
+    specs = PixelTask.policy_specs(config.task)
+    inputs = [specs[k] for k in PixelTask.input_keys(config.task)]
+    q = build_q_network("cnn_seed003_branched", inputs, 13, (256, 32)).eval()
+    last = [m for m in q.modules() if isinstance(m, torch.nn.Linear)][-1]
+    assert last.out_features == 13 * len(COMMANDS)
+    with torch.no_grad():  # head k answers k + the action's index / 100 whatever it sees
+        last.weight.zero_()
+        last.bias.copy_(torch.arange(len(COMMANDS)).repeat_interleave(13) + torch.arange(13).repeat(4) / 100)
+    images = torch.randint(0, 256, (3, *specs[PIXELS].shape), dtype=torch.uint8)
+    for command in range(len(COMMANDS)):
+        one_hot = torch.eye(len(COMMANDS))[command].expand(3, -1)
+        values = q(images, torch.full((3, 1), 5.0), one_hot)
+        assert values.shape == (3, 13)
+        assert torch.allclose(values, command + torch.arange(13) / 100)
+    with pytest.raises(ValueError, match="task.command=true"):
+        build_q_network("cnn_seed003_branched", [specs[PIXELS], specs[SPEED_KEY]], 13, (256, 32))
+
+
+def test_an_image_too_small_for_the_pixel_networks_is_refused_naming_the_field():
+    config = train_config("pixels", {"task.image_size": "32", "task.image": "masks"})
+    specs = PixelTask.policy_specs(config.task)
+    for network in ("cnn", "cnn_seed003"):
+        with pytest.raises(ValueError, match=r"task.image_size >= 36\), got \(32, 32\)"):
+            build_q_network(network, [specs[PIXELS], specs[SPEED_KEY]], 13, (256, 32))
 
 
 def test_replay_stores_camera_frames_as_uint8():
@@ -155,6 +200,39 @@ def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo, name, o
     else:
         td = actor(TensorDict({policy.observation_key: torch.rand(4, 5) * 20}, [4]))
     assert td["action"].max() < policy.num_actions
+
+
+def test_the_command_input_changes_the_turn_the_camera_policy_takes_at_a_junction():
+    """At the town's centre junction, where no training route turns (route 1 goes straight on), the
+    junction policy from one start turns left when the command says so and goes straight when it
+    says so. (It has not learned the right turns yet: docs/results.md, target 2.)"""
+    actor, policy = load_actor(POLICY_DIR / "pixels_junctions64_empty_steer1_dqn_seed0.pt", "pixels")
+    # At 4 m/s, the speed the planner slows to for a corner: off its route the car has no corner plan.
+    config = replace(task_config_of(policy), random_start=False, curve_speed=False, target_speed=4.0)
+    assert config.command and config.traffic == 0
+    task = make_task("pixels", config)
+    heading_change = {}
+    try:
+        for command in (TURN_LEFT, GO_STRAIGHT):
+            task.reset(0, route=1)
+            world = task.world
+            junction_in, _, manoeuvre = junction_commands(world.route)[0]
+            assert manoeuvre == GO_STRAIGHT
+            for s in np.arange(0.0, junction_in - 15.0, 2.0):  # to 15 m before it, 2 m at a time
+                x, y, yaw = world.route.start_pose(s)
+                world.car.place(world.data, x, y, yaw, config.target_speed)
+                task.measure()
+            start_yaw = world.car.pose(world.data)[2]
+            observation = task.observe()
+            for _ in range(80):  # 8 s at 10 Hz, about 32 m
+                observation[COMMAND_KEY] = np.eye(len(COMMANDS), dtype=np.float32)[command]
+                inputs = TensorDict({k: torch.as_tensor(observation[k])[None] for k in policy.input_keys}, [1])
+                observation = task.step(int(actor(inputs)["action"][0])).observations
+            heading_change[command] = float(wrap_angle(world.car.pose(world.data)[2] - start_yaw))
+    finally:
+        task.close()
+    assert abs(heading_change[TURN_LEFT] - np.pi / 2) < 0.35, heading_change  # rad, + = left
+    assert abs(heading_change[GO_STRAIGHT]) < 0.2, heading_change
 
 
 def test_the_pixel_film_shows_the_network_input_beside_the_chase_view(tmp_path):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from mjdrive.controllers import FollowerConfig, PurePursuit
 from mjdrive.envs import make_env
 from mjdrive.roads.town import STRAIGHT_ROUTES
 from mjdrive.semantics import SemanticClass
@@ -17,6 +18,7 @@ from mjdrive.tasks.pixels import (
     GO_STRAIGHT,
     SPEED_KEY,
     TURN_LEFT,
+    TURN_RIGHT,
     junction_commands,
     steering_values,
 )
@@ -162,6 +164,56 @@ def test_the_command_names_the_next_junctions_turn_from_20_m_before_it_until_thr
         assert task.observe()[COMMAND_KEY].tolist() == [0, 1, 0, 0]  # turn left, one-hot
     finally:
         task.close()
+
+
+def test_with_curve_speed_the_car_slows_for_a_right_turn_and_the_steering_bins_hold_the_lane_through_it():
+    """Route 1 turns right round a 6 m corner: 30 km/h there would ask 11 m/s^2 of the tyres.
+    With curve_speed the speed controller brakes for it, and pure pursuit snapped to the
+    nearest of the 13 steering bins (what a policy can choose) keeps the lane."""
+    config = PixelConfig(image_size=16, traffic=0, random_start=False, routes=(0, 1, 2), curve_speed=True)
+    task = make_task("pixels", config)
+    try:
+        task.reset(0, route=1)
+        world = task.world
+        turn_in, turn_out, turn = junction_commands(world.route)[1]
+        assert turn == TURN_RIGHT
+        for s in np.arange(0.0, turn_in - 30.0, 2.0):  # to 30 m before the turn, 2 m at a time
+            x, y, yaw = world.route.start_pose(s)
+            world.car.place(world.data, x, y, yaw, config.target_speed)
+            task.measure()
+        steering = PurePursuit(world.route, world.car.params, FollowerConfig())
+        steers = steering_values(config)
+        speeds, offsets = [], []
+        while task.info()["s"] < turn_out + 5.0:
+            info = task.info()
+            steer = steering.steer(np.array(world.car.pose(world.data)), info["speed"], info["s"])
+            step = task.step(int(np.argmin(np.abs(steers - steer))))
+            assert not step.terminated
+            if turn_in <= step.info["s"] <= turn_out:
+                speeds.append(step.info["speed"])
+                offsets.append(abs(step.info["d"]))
+        radius = 1.0 / np.abs(world.route.path.curvature(np.linspace(turn_in, turn_out, 50))).max()
+        curve_speed = np.sqrt(config.speed_control.max_lateral_accel * radius)
+        assert radius < 7.0 and curve_speed < 0.5 * config.target_speed
+        assert max(speeds) < curve_speed + 0.5  # braked before the corner, not in it
+        assert max(offsets) < 0.5
+    finally:
+        task.close()
+
+
+def test_curve_speed_changes_nothing_on_a_straight_route():
+    config = PixelConfig(image_size=16, traffic=0)
+    tasks = [make_task("pixels", replace(config, curve_speed=flag)) for flag in (False, True)]
+    try:
+        infos = [[], []]
+        for task, seen in zip(tasks, infos):
+            task.reset(3, route=STRAIGHT_ROUTES[0])
+            seen.extend(task.step(a).info for a in [6, 7, 5, 6] * 10)
+        assert infos[0] == infos[1]
+        assert infos[1][-1]["speed"] > 0.9 * config.target_speed
+    finally:
+        for task in tasks:
+            task.close()
 
 
 def test_progress_reward_pays_for_speed_along_the_lane(pixel_task):

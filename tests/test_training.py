@@ -86,7 +86,7 @@ def test_eval_refuses_a_flag_of_another_task_and_names_its_owner(capsys):
     assert "--rand does not apply to `mjdrive eval braking`" in capsys.readouterr().err
 
 
-@pytest.mark.slow
+@pytest.mark.learning  # about 90 s in the suite: python -m pytest -q -m learning
 def test_short_ray_run_reaches_the_destination_more_often_than_random(tmp_path, capsys):
     # Seed 001's agent (softmax sampling, 30 units) on a near destination: 50-60 m east of the start,
     # past cones and parked cars. At 3000 decisions it reached it in 10 of 10 episodes (at 6000, in 8),

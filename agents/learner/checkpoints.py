@@ -104,9 +104,10 @@ def _check_shapes(policy: PolicyFile, path) -> None:
     """The weights must match the stated observation size, widths and action count (an MLP's,
     layer by layer; a CNN's are checked when they are loaded into the network they describe)."""
     if policy.network != "mlp":
-        if len(policy.image_shape) != 3 or len(policy.input_keys) != 2:
-            raise CheckpointError(f"{path}: a {policy.network} policy needs an image_shape (C, H, W) and two "
-                                  f"input_keys, got {policy.image_shape} and {policy.input_keys}")
+        if len(policy.image_shape) != 3 or len(policy.input_keys) < 2:
+            raise CheckpointError(f"{path}: a {policy.network} policy needs an image_shape (C, H, W) and "
+                                  f"input_keys the image and then the vectors beside it, got "
+                                  f"{policy.image_shape} and {policy.input_keys}")
         return
     widths = [len(policy.observation_names), *policy.hidden, policy.num_actions]
     weights = [v for k, v in policy.state_dict.items() if k.endswith("weight")]

@@ -19,6 +19,7 @@ from agents.learner.loggers import check_logger
 from agents.learner.networks import NETWORKS
 from agents.rules.avoidance import AvoidanceConfig
 from mjdrive.checks import check_range
+from mjdrive.configs import parse_overrides
 from mjdrive.tasks import (
     BrakingConfig,
     DrivingConfig,
@@ -245,13 +246,39 @@ class PixelTrainConfig(TrainConfig):
 # PixelTrainConfig as it stands; the others are issue #15's levers on a 64 x 64 image: two frames
 # stacked, each decision held for two periods (10 Hz), seed 003's full network (its third stage
 # unstrided, a 4 x 4 map at this size) and the target network synced every 250 gradient steps.
+# junctions64 drives the turning routes 0-2 on the command at the next junction (CARLA's
+# conditional driving), slowing for the corners, with twice the decisions; junctions64_branched
+# has one network head per command (networks.py), junctions64_5hz decides at 5 Hz, and
+# junctions64_empty drives empty streets (no cars, no traffic lights), junctions64_empty_steer1 also
+# with the full steering range (a 6 m right turn needs 0.73 of it, at seed 003's edge). quick40 learns
+# lane keeping on empty streets in about a minute (masks at 40 x 40, 5 Hz, a faster epsilon decay
+# and target sync, one gradient step per two decisions): the test suite's pixel learning check.
 _PIXEL_LEVERS = ("task.image_size=64", "task.frame_stack=2", "task.action_repeat=2", "dqn.network=cnn_seed003",
-                 "dqn.target_update_interval=250", "run.frames=40000")
+                 "dqn.target_update_interval=250")
+_JUNCTIONS = ("task.routes=0,1,2", "task.command=true", "task.curve_speed=true", "run.frames=80000")
+
+
+def _levers_with(image: str, *changes: str) -> tuple[str, ...]:
+    """The overrides of camera input ``image`` with the levers, and ``changes`` ("key=value") beside
+    them or in place of a lever's own value."""
+    merged = {"task.image": image, **parse_overrides(list(_PIXEL_LEVERS)), **parse_overrides(list(changes))}
+    return tuple(f"{key}={value}" for key, value in merged.items())
+
+
 PIXEL_CONFIGS: dict[str, tuple[str, ...]] = {
     "seed003": (),
-    "gray64": ("task.image=gray", *_PIXEL_LEVERS),
-    "masks64": ("task.image=masks", *_PIXEL_LEVERS),
-    "masks_depth64": ("task.image=masks_depth", *_PIXEL_LEVERS),
+    "gray64": _levers_with("gray", "run.frames=40000"),
+    "masks64": _levers_with("masks", "run.frames=40000"),
+    "masks_depth64": _levers_with("masks_depth", "run.frames=40000"),
+    "junctions64": _levers_with("masks", *_JUNCTIONS),
+    "junctions64_branched": _levers_with("masks", *_JUNCTIONS, "dqn.network=cnn_seed003_branched"),
+    "junctions64_5hz": _levers_with("masks", *_JUNCTIONS, "task.action_repeat=4"),
+    "junctions64_empty": _levers_with("masks", *_JUNCTIONS, "task.traffic=0"),
+    "junctions64_empty_steer1": _levers_with("masks", *_JUNCTIONS, "task.traffic=0", "task.max_steer=1.0",
+                                             "run.frames=100000"),
+    "quick40": ("task.image=masks", "task.image_size=40", "task.action_repeat=4", "task.traffic=0",
+                "dqn.eps_decay_frames=2000", "dqn.target_update_interval=100", "run.init_random_frames=500",
+                "run.updates_per_batch=4", "run.eval_interval=2000", "run.frames=6000"),
 }
 
 

@@ -8,7 +8,11 @@ described). Both CNNs have seed 003's three convolution stages of 32, 64 and
 sizes; these are the Atari DQN's (8/4, 4/2, 3/1). ``cnn`` strides its third
 stage by 2, which leaves a 6 x 6 map instead of 12 x 12: 0.67M parameters
 instead of 2.44M, and 19.4 instead of 11.8 gradient steps per second on one
-core of this machine (batch 32; docs/benchmarks.md).
+core of this machine (batch 32; docs/benchmarks.md). ``cnn_seed003_branched`` is
+seed 003's network with one fully connected head per junction command, the one
+the command picks giving the Q-values: the branched architecture of conditional
+imitation learning (Codevilla et al., "End-to-end driving via conditional
+imitation learning", ICRA 2018), for the pixel task with ``task.command=true``.
 """
 
 from __future__ import annotations
@@ -18,9 +22,13 @@ from torch import nn
 from torchrl.modules import MLP
 
 from mjdrive.tasks.base import ObservationSpec
+from mjdrive.tasks.pixels import COMMANDS
 
-NETWORKS = ("mlp", "cnn", "cnn_seed003")
-_THIRD_STRIDE = {"cnn": 2, "cnn_seed003": 1}
+# Each CNN: the stride of its third convolution stage, and whether it branches on the command.
+_CNNS = {"cnn": (2, False), "cnn_seed003": (1, False), "cnn_seed003_branched": (1, True)}
+NETWORKS = ("mlp", *_CNNS)
+# Pixels a side the three stages need (8/4 -> 8, 4/2 -> 3, 3 -> 1): 4 * (2 * (3 - 1) + 4 - 1) + 8.
+MIN_IMAGE_SIZE = 36
 
 
 class Scale(nn.Module):
@@ -83,13 +91,18 @@ class PixelQNetwork(nn.Module):
     Pixels are divided by 255; the vectors, joined and scaled to [-1, 1] by their bounds
     (``speed_low``/``speed_high`` cover all of them), join the flattened convolution
     features at the first fully connected layer (seed 003 VI.A: "these two signals
-    are concatenated").
+    are concatenated"). With ``branches`` > 1 the head gives ``branches`` sets of Q-values and
+    the last ``branches`` vector entries, a one-hot command, pick one per sample.
     """
 
     def __init__(self, image_shape: tuple[int, int, int], speed_low, speed_high, num_actions: int,
-                 hidden: tuple[int, ...] = (256, 32), third_stride: int = 2, random_shift: int = 0):
+                 hidden: tuple[int, ...] = (256, 32), third_stride: int = 2, random_shift: int = 0,
+                 branches: int = 1):
         super().__init__()
         channels = image_shape[0]
+        if min(image_shape[1:]) < MIN_IMAGE_SIZE:
+            raise ValueError(f"the pixel Q-networks need images of at least {MIN_IMAGE_SIZE} x {MIN_IMAGE_SIZE} "
+                             f"pixels (task.image_size >= {MIN_IMAGE_SIZE}), got {tuple(image_shape[1:])}")
         self.augment = RandomShift(random_shift)
         self.features = nn.Sequential(
             nn.Conv2d(channels, 32, 8, stride=4), nn.BatchNorm2d(32), nn.ReLU(),
@@ -101,15 +114,20 @@ class PixelQNetwork(nn.Module):
             flat = self.features.eval()(torch.zeros(1, *image_shape)).shape[1]
         self.features.train()  # a new module is in train mode, as torch's are
         self.speed_scale = _scale(speed_low, speed_high)
-        self.head = MLP(in_features=flat + len(speed_low), out_features=num_actions, num_cells=list(hidden),
-                        activation_class=nn.ReLU)
+        self.branches, self.num_actions = branches, num_actions
+        self.head = MLP(in_features=flat + len(speed_low), out_features=num_actions * branches,
+                        num_cells=list(hidden), activation_class=nn.ReLU)
 
     def forward(self, image: torch.Tensor, *vectors: torch.Tensor) -> torch.Tensor:
         batch = image.shape[:-3]
         pixels = image.reshape(-1, *image.shape[-3:]).float() / 255.0
         beside = torch.cat([v.reshape(pixels.shape[0], -1) for v in vectors], dim=-1)
         features = torch.cat([self.features(self.augment(pixels)), self.speed_scale(beside)], dim=-1)
-        return self.head(features).reshape(*batch, -1)
+        values = self.head(features)
+        if self.branches > 1:  # (N, branches, actions), weighted by the one-hot command: its branch
+            command = beside[:, -self.branches:]
+            values = (values.reshape(-1, self.branches, self.num_actions) * command.unsqueeze(-1)).sum(dim=1)
+        return values.reshape(*batch, -1)
 
 
 def build_q_network(kind: str, specs: list, num_actions: int, hidden: tuple[int, ...],
@@ -121,10 +139,14 @@ def build_q_network(kind: str, specs: list, num_actions: int, hidden: tuple[int,
         if len(specs) != 1 or not hasattr(specs[0], "low"):
             raise ValueError(f"the mlp network reads one observation vector, got {len(specs)} inputs")
         return q_network(specs[0].low, specs[0].high, num_actions, hidden)
-    if kind in _THIRD_STRIDE:
+    if kind in _CNNS:
         if len(specs) < 2 or hasattr(specs[0], "low") or not all(hasattr(s, "low") for s in specs[1:]):
             raise ValueError(f"the {kind} network reads an image and the vectors beside it, got {len(specs)} inputs")
         image, speed = specs[0], joined_vector_spec(specs[1:])
-        return PixelQNetwork(tuple(image.shape), speed.low, speed.high, num_actions, hidden, _THIRD_STRIDE[kind],
-                             random_shift)
+        third_stride, branched = _CNNS[kind]
+        if branched and tuple(speed.names[-len(COMMANDS):]) != COMMANDS:
+            raise ValueError(f"the {kind} network branches on the junction command, its last input "
+                             f"(task.command=true); got inputs {list(speed.names)}")
+        return PixelQNetwork(tuple(image.shape), speed.low, speed.high, num_actions, hidden, third_stride,
+                             random_shift, len(COMMANDS) if branched else 1)
     raise ValueError(f"dqn.network must be one of {NETWORKS}, got {kind!r}")

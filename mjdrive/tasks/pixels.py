@@ -28,6 +28,13 @@ car's centre leaving the road (over the curb on the right).
 Episodes end on a collision, a lane departure, the route's end, or after
 ``max_steps``. A camera cannot tell where a route turns, so the task drives
 the town's straight routes (3-6), through two intersections each, among traffic.
+With ``command`` the policy is also told the manoeuvre at the next junction (follow
+the lane, turn left, turn right, go straight: CARLA's conditional driving), and the
+turning routes (0-2, ``routes=(0, 1, 2)``) become drivable; there ``curve_speed``
+lets the speed controller slow for the corners as CARLA's local planner does (the
+route's speed profile under ``speed_control.max_lateral_accel``): a right turn at
+30 km/h would ask some 11 m/s^2 of the tyres. The speed term then rewards the
+planned speed.
 The town is ``town`` (a :class:`~mjdrive.roads.town.TownConfig`: blocks, pitch, lane
 width, ...; ``task.town.lane_width=3.0``): the routes exist in every layout it accepts;
 ``lane_reward_width`` and ``departure_distance`` are metres, not lane widths.
@@ -46,7 +53,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from mjdrive.checks import check_range
-from mjdrive.controllers import FollowerConfig, SpeedPID
+from mjdrive.controllers import FollowerConfig, SpeedPID, speed_profile
 from mjdrive.roads import wrap_angle
 from mjdrive.roads.town import STRAIGHT_ROUTES, TownConfig, make_town
 from mjdrive.scene import SceneConfig
@@ -116,6 +123,7 @@ class PixelConfig:
     routes: tuple[int, ...] = STRAIGHT_ROUTES
     command: bool = False                # also give the policy the command at the next junction (COMMANDS) ...
     command_distance: float = 20.0       # m: ... from this far before the junction until through it
+    curve_speed: bool = False            # the PID also slows for the route's curves (speed_control's limits)
     random_start: bool = True            # start anywhere along the first 70 % of the route ...
     start_offset: float = 0.5            # m: ... up to this far off the lane centre ...
     start_heading: float = 0.1           # rad: ... and turned up to this much
@@ -215,6 +223,7 @@ class PixelTask(TaskBase):
         self._frames: deque[np.ndarray] = deque(maxlen=cfg.frame_stack)
         self.policy_keys = self.input_keys(cfg)
         self._junctions: list[tuple[float, float, int]] = []
+        self._curve_profile: tuple[np.ndarray, np.ndarray] | None = None  # (s m, v m/s) with curve_speed
 
     @classmethod
     def policy_specs(cls, config: PixelConfig) -> dict:
@@ -247,6 +256,8 @@ class PixelTask(TaskBase):
         self._frames.clear()
         self._state = None
         self._junctions = junction_commands(world.route)
+        if cfg.curve_speed:
+            self._curve_profile = speed_profile(world.route, replace(cfg.speed_control, cruise_speed=cfg.target_speed))
 
     # --- one decision: a steering bin (0 = full left) held for action_repeat periods ----
 
@@ -290,7 +301,7 @@ class PixelTask(TaskBase):
         d, speed = float(self._state.d[0]), world.car.speed(world.data)
         return summed({
             "lane": cfg.lane_reward * max(0.0, 1.0 - abs(d) / cfg.lane_reward_width),
-            "speed": cfg.speed_reward * max(0.0, 1.0 - abs(speed - cfg.target_speed) / cfg.target_speed),
+            "speed": cfg.speed_reward * max(0.0, 1.0 - abs(speed - self._planned_speed()) / cfg.target_speed),
             "progress": cfg.progress_reward * speed * float(np.cos(self._state.phi[0])) / cfg.target_speed,
             "collision": cfg.collision_penalty * float(self._collided),
             "departure": cfg.departure_penalty * float(self._departed and not self._collided),
@@ -302,14 +313,22 @@ class PixelTask(TaskBase):
         return {"speed": world.car.speed(world.data), "d": float(state.d[0]), "phi": float(state.phi[0]),
                 "s": float(state.s[0]), "x": float(x), "y": float(y), "steer": self._steer}
 
+    def _planned_speed(self) -> float:
+        """30 km/h or, with ``curve_speed``, the route's speed profile where the car is (m/s):
+        slower in a curve, and braking for it at ``speed_control.max_decel`` before."""
+        if not self.config.curve_speed:
+            return self.config.target_speed
+        s = float(self._state.s[0]) if self._state is not None else 0.0
+        return float(np.interp(s, *self._curve_profile))
+
     def _target_speed(self, speed: float) -> float:
-        """30 km/h, or less behind the car or red light ahead (IDM one second ahead)."""
-        cfg, traffic = self.config, self.world.traffic
+        """The planned speed, or less behind the car or red light ahead (IDM one second ahead)."""
+        cfg, traffic, planned = self.config, self.world.traffic, self._planned_speed()
         if not cfg.follow_traffic or traffic is None:
-            return cfg.target_speed
+            return planned
         gap, leader_speed = traffic.ego_leader
-        accel = float(idm_acceleration(speed, cfg.target_speed, gap, leader_speed, cfg.idm))
-        return min(cfg.target_speed, max(0.0, speed + accel))
+        accel = float(idm_acceleration(speed, planned, gap, leader_speed, cfg.idm))
+        return min(planned, max(0.0, speed + accel))
 
     def observe(self) -> dict[str, np.ndarray]:
         """The policy's inputs now (renders the camera): image (C x frame_stack, H, W) uint8, speed (1,) m/s."""

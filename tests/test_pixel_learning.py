@@ -1,0 +1,38 @@
+"""Seed 003's task learns from the camera: a short fixed-seed pixel run beats random steering.
+
+The run is ``PIXEL_CONFIGS["quick40"]`` (road, lane-marking and obstacle masks at 40 x 40,
+5 Hz decisions, empty streets, 6000 decisions: about a minute on one core) without its
+in-training evaluations. The longer runs of docs/results.md, among traffic, are in
+scripts/pixels_dqn_ddqn.py.
+"""
+
+import mjdrive  # noqa: F401
+from agents.evaluation.episodes import episode_seeds, run_episodes, summarise
+from agents.learner.config import PIXEL_CONFIGS
+from agents.learner.policies import Policy
+from agents.learner.train import train
+from agents.registry import record
+from mjdrive.configs import parse_overrides
+from mjdrive.envs import make_env
+
+EVALUATION_SEED = 4321  # the test's own episodes; no training run or document uses it
+
+
+def test_a_short_pixel_run_reaches_the_route_end_where_random_steering_departs(tmp_path):
+    overrides = {**parse_overrides(list(PIXEL_CONFIGS["quick40"])), "run.eval_interval": "100000"}
+    result = train("pixels", "dqn", 0, tmp_path / "run", overrides, progress=False)
+    trained = Policy.load("pixels", tmp_path / "run" / "policy.pt")
+    assert trained.config.image == "masks" and result.frames >= 6000
+
+    def evaluate(policy: Policy):
+        env = make_env("pixels", policy.config, 1, EVALUATION_SEED)
+        try:
+            episodes = run_episodes(env, policy.actor_for(env), episode_seeds(EVALUATION_SEED, 10))
+        finally:
+            env.close()
+        return summarise(episodes, record("pixels").success)
+
+    learned, random = evaluate(trained), evaluate(Policy.uniform_random("pixels", trained.config))
+    assert random.success == 0.0 and random.departures >= 0.8  # random steering leaves the lane
+    assert learned.success >= 0.7
+    assert learned.mean_abs_d < random.mean_abs_d - 0.2
