@@ -11,6 +11,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 import torch  # noqa: E402
 
@@ -54,3 +55,20 @@ def policy_file():
 def brake_within():
     """``brake_within(distance)``: a braking policy file that brakes when d_obs < distance (m)."""
     return make_brake_within
+
+
+def place_along_route(task, s_end: float, speed: float) -> None:
+    """Put ``task``'s car on its route's lane centre at ``s_end`` (m) and ``speed`` (m/s), moving it
+    there 2 m at a time from the start so that the Frenet state, which tracks progress from its
+    last reading, follows it."""
+    world = task.world
+    for s in np.arange(0.0, s_end, 2.0):
+        x, y, yaw = world.route.start_pose(s)
+        world.car.place(world.data, x, y, yaw, speed)
+        task.measure()
+
+
+@pytest.fixture
+def walk_to():
+    """``walk_to(task, s_end, speed)``: the car on its route at ``s_end``, reached 2 m at a time."""
+    return place_along_route

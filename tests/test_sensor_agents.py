@@ -202,7 +202,7 @@ def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo, name, o
     assert td["action"].max() < policy.num_actions
 
 
-def test_the_command_input_changes_the_turn_the_camera_policy_takes_at_a_junction():
+def test_the_command_input_changes_the_turn_the_camera_policy_takes_at_a_junction(walk_to):
     """At the town's centre junction, where no training route turns (route 1 goes straight on), the
     junction policy from one start turns left when the command says so and goes straight when it
     says so. (It has not learned the right turns yet: docs/results.md, target 2.)"""
@@ -218,10 +218,7 @@ def test_the_command_input_changes_the_turn_the_camera_policy_takes_at_a_junctio
             world = task.world
             junction_in, _, manoeuvre = junction_commands(world.route)[0]
             assert manoeuvre == GO_STRAIGHT
-            for s in np.arange(0.0, junction_in - 15.0, 2.0):  # to 15 m before it, 2 m at a time
-                x, y, yaw = world.route.start_pose(s)
-                world.car.place(world.data, x, y, yaw, config.target_speed)
-                task.measure()
+            walk_to(task, junction_in - 15.0, config.target_speed)  # 15 m before it
             start_yaw = world.car.pose(world.data)[2]
             observation = task.observe()
             for _ in range(80):  # 8 s at 10 Hz, about 32 m

@@ -166,7 +166,7 @@ def test_the_command_names_the_next_junctions_turn_from_20_m_before_it_until_thr
         task.close()
 
 
-def test_with_curve_speed_the_car_slows_for_a_right_turn_and_the_steering_bins_hold_the_lane_through_it():
+def test_with_curve_speed_the_car_slows_for_a_right_turn_and_the_steering_bins_hold_the_lane_through_it(walk_to):
     """Route 1 turns right round a 6 m corner: 30 km/h there would ask 11 m/s^2 of the tyres.
     With curve_speed the speed controller brakes for it, and pure pursuit snapped to the
     nearest of the 13 steering bins (what a policy can choose) keeps the lane."""
@@ -177,10 +177,7 @@ def test_with_curve_speed_the_car_slows_for_a_right_turn_and_the_steering_bins_h
         world = task.world
         turn_in, turn_out, turn = junction_commands(world.route)[1]
         assert turn == TURN_RIGHT
-        for s in np.arange(0.0, turn_in - 30.0, 2.0):  # to 30 m before the turn, 2 m at a time
-            x, y, yaw = world.route.start_pose(s)
-            world.car.place(world.data, x, y, yaw, config.target_speed)
-            task.measure()
+        walk_to(task, turn_in - 30.0, config.target_speed)  # 30 m before the turn
         steering = PurePursuit(world.route, world.car.params, FollowerConfig())
         steers = steering_values(config)
         speeds, offsets = [], []
