@@ -12,7 +12,10 @@ return as mean ± spread over seeds, the training time of each run, and the
 greedy inference latency per frame on one thread. Rerun with:
 
     python scripts/pixels_dqn_ddqn.py [--configs seed003] [--algos dqn ddqn] [--seeds 0 1 2]
-        [--episodes 20] [--eval-seed 2024] [--jobs 2] [--policy last|best]
+        [--episodes 20] [--eval-seed 2024] [--jobs 2] [--policy last|best] [task.key=value ...]
+
+``task.key=value`` changes the task config every evaluation runs in, as for ``mjdrive eval``
+(``task.random_start=false``: from each route's start, as the junction rows are measured).
 
 Training and evaluation run in ``--jobs`` processes at once (one core each).
 """
@@ -30,7 +33,13 @@ from pathlib import Path
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.evaluation.episodes import EVAL_SEED, Summary, episode_seeds, run_episodes, summarise
+from agents.evaluation.episodes import (
+    EVAL_SEED,
+    Summary,
+    episode_seeds,
+    run_episodes,
+    summarise,
+)
 from agents.evaluation.latency import pixel_latency
 from agents.evaluation.report import plot_collision_rate, plot_seed_spread, table
 from agents.learner.checkpoints import load_policy_file
@@ -38,7 +47,7 @@ from agents.learner.config import PIXEL_CONFIGS
 from agents.learner.experiments import train_run
 from agents.learner.policies import Policy
 from agents.registry import record, train_config
-from mjdrive.configs import parse_overrides
+from mjdrive.configs import override, parse_overrides
 from mjdrive.envs import make_env
 from mjdrive.files import write_text_atomically
 
@@ -56,10 +65,16 @@ def train(config: str, algo: str, seed: int) -> None:
     train_run("pixels", algo, seed, run_dir(config, algo, seed), list(CONFIGS[config]))
 
 
-def load(path: Path) -> Policy:
+def evaluation_task(config, task_overrides: tuple[str, ...] = ()):
+    """``config`` as greedy evaluations run it, with the ``task.key=value`` overrides."""
+    changes = {key.removeprefix("task."): value for key, value in parse_overrides(list(task_overrides)).items()}
+    return override(record("pixels").evaluation_task(config), changes)
+
+
+def load(path: Path, task_overrides: tuple[str, ...] = ()) -> Policy:
     """The pixel policy at ``path``, in the task config greedy evaluations run in."""
     policy = Policy.load("pixels", path)
-    policy.config = record("pixels").evaluation_task(policy.config)
+    policy.config = evaluation_task(policy.config, task_overrides)
     return policy
 
 
@@ -73,24 +88,27 @@ def episodes_of(policy: Policy, episodes: int, eval_seed: int) -> list:
         env.close()
 
 
-def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int, which: str = "last") -> dict:
+def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int, which: str = "last",
+             task_overrides: tuple[str, ...] = ()) -> dict:
     """The summary (a dict of :class:`Summary` fields) of the run's final policy (``which='last'``:
     policy.pt) or of its best evaluation during training (``'best'``: best.pt) over ``episodes``
-    episodes from ``eval_seed``; cached in the run directory."""
+    episodes from ``eval_seed``, in the task config with ``task_overrides``; cached in the run directory."""
     name = {"last": "policy", "best": "best"}[which]
     seed_part = "" if eval_seed == EVAL_SEED else f"_eval{eval_seed}"
-    cache = run_dir(config, algo, seed) / (f"summary{'' if which == 'last' else '_best'}_{episodes}{seed_part}.json")
+    task_part = "".join(f"_{pair.removeprefix('task.')}" for pair in sorted(task_overrides))
+    cache = run_dir(config, algo, seed) / (f"summary{'' if which == 'last' else '_best'}_{episodes}{seed_part}"
+                                           f"{task_part}.json")
     if cache.exists():
         return json.loads(cache.read_text())
-    policy = load(run_dir(config, algo, seed) / f"{name}.pt")
+    policy = load(run_dir(config, algo, seed) / f"{name}.pt", task_overrides)
     summary = asdict(summarise(episodes_of(policy, episodes, eval_seed), record("pixels").success))
     write_text_atomically(cache, json.dumps(summary))
     return summary
 
 
-def random_row(config: str, episodes: int, eval_seed: int) -> tuple[str, Summary]:
+def random_row(config: str, episodes: int, eval_seed: int, task_overrides: tuple[str, ...] = ()) -> tuple[str, Summary]:
     """Uniform-random steering in ``config``'s task (its decision rate) on the same episodes."""
-    task = record("pixels").evaluation_task(train_config("pixels", parse_overrides(CONFIGS[config])).task)
+    task = evaluation_task(train_config("pixels", parse_overrides(list(CONFIGS[config]))).task, task_overrides)
     policy = Policy.uniform_random("pixels", task)
     label = f"uniform random ({config}'s decisions)"
     return label, summarise(episodes_of(policy, episodes, eval_seed), record("pixels").success)
@@ -113,7 +131,10 @@ def main() -> None:
     parser.add_argument("--policy", choices=("last", "best"), default="last",
                         help="each run's final policy, or the one of its best evaluation in training")
     parser.add_argument("--plots", default="docs/images/results", help="folder for the PNG plots")
+    parser.add_argument("task_overrides", nargs="*", metavar="task.key=value",
+                        help="change the task config the evaluations run in (e.g. task.random_start=false)")
     args = parser.parse_args()
+    overrides = tuple(args.task_overrides)
     RUNS.mkdir(exist_ok=True)
     jobs = [(c, a, s) for c in args.configs for s in args.seeds for a in args.algos]
     with ThreadPoolExecutor(args.jobs) as pool:  # each job is a training process
@@ -122,9 +143,9 @@ def main() -> None:
     with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
         count = len(jobs)
         scores = dict(zip(jobs, pool.map(evaluate, *zip(*jobs), [args.episodes] * count,
-                                         [args.eval_seed] * count, [args.policy] * count)))
+                                         [args.eval_seed] * count, [args.policy] * count, [overrides] * count)))
         baselines = list(pool.map(random_row, args.configs, [args.episodes] * len(args.configs),
-                                  [args.eval_seed] * len(args.configs)))
+                                  [args.eval_seed] * len(args.configs), [overrides] * len(args.configs)))
     print(f"{args.policy} policies; {args.episodes} evaluation episodes per policy from seed {args.eval_seed}, "
           f"the same for all; mean ± sample standard deviation over {len(args.seeds)} seeds")
     print("| configuration | algorithm | " + " | ".join(name.replace("_", " ") for name, _, _ in MEASURES) + " |")
@@ -163,7 +184,7 @@ def main() -> None:
     print(f"plot         {plots / spread}")
     print(f"rerun        python scripts/pixels_dqn_ddqn.py --configs {' '.join(args.configs)} --algos "
           f"{' '.join(args.algos)} --seeds {' '.join(map(str, args.seeds))} --episodes {args.episodes} "
-          f"--eval-seed {args.eval_seed} --policy {args.policy}")
+          f"--eval-seed {args.eval_seed} --policy {args.policy}" + "".join(f" {pair}" for pair in overrides))
 
 
 if __name__ == "__main__":

@@ -13,13 +13,26 @@ from agents.learner.checkpoints import CheckpointError, PolicyFile
 from agents.learner.config import PIXEL_CONFIGS
 from agents.learner.dqn import SoftmaxSampling, make_actor, make_buffer
 from agents.learner.networks import RandomShift, build_q_network, joined_vector_spec
-from agents.learner.policies import POLICY_DIR, actor_from_policy, load_actor, task_config_of
+from agents.learner.policies import (
+    POLICY_DIR,
+    actor_from_policy,
+    load_actor,
+    task_config_of,
+)
 from agents.registry import train_config
 from mjdrive.configs import flatten, parse_overrides
 from mjdrive.envs import make_env
 from mjdrive.roads import wrap_angle
 from mjdrive.tasks import PixelConfig, PixelTask, make_task
-from mjdrive.tasks.pixels import COMMAND_KEY, COMMANDS, GO_STRAIGHT, SPEED_KEY, TURN_LEFT, junction_commands
+from mjdrive.tasks.pixels import (
+    COMMAND_KEY,
+    COMMANDS,
+    GO_STRAIGHT,
+    SPEED_KEY,
+    TURN_LEFT,
+    TURN_RIGHT,
+    junction_commands,
+)
 from mjdrive.tasks.pixels import OBSERVATION_KEY as PIXELS
 
 
@@ -204,16 +217,15 @@ def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo, name, o
 
 def test_the_command_input_changes_the_turn_the_camera_policy_takes_at_a_junction(walk_to):
     """At the town's centre junction, where no training route turns (route 1 goes straight on), the
-    junction policy from one start turns left when the command says so and goes straight when it
-    says so. (It has not learned the right turns yet: docs/results.md, target 2.)"""
-    actor, policy = load_actor(POLICY_DIR / "pixels_junctions64_empty_steer1_dqn_seed0.pt", "pixels")
+    junction policy from one start turns left, goes straight or turns right as the command says."""
+    actor, policy = load_actor(POLICY_DIR / "pixels_junctions64_empty_guide_dqn_seed0.pt", "pixels")
     # At 4 m/s, the speed the planner slows to for a corner: off its route the car has no corner plan.
     config = replace(task_config_of(policy), random_start=False, curve_speed=False, target_speed=4.0)
     assert config.command and config.traffic == 0
     task = make_task("pixels", config)
     heading_change = {}
     try:
-        for command in (TURN_LEFT, GO_STRAIGHT):
+        for command in (TURN_LEFT, GO_STRAIGHT, TURN_RIGHT):
             task.reset(0, route=1)
             world = task.world
             junction_in, _, manoeuvre = junction_commands(world.route)[0]
@@ -230,6 +242,7 @@ def test_the_command_input_changes_the_turn_the_camera_policy_takes_at_a_junctio
         task.close()
     assert abs(heading_change[TURN_LEFT] - np.pi / 2) < 0.35, heading_change  # rad, + = left
     assert abs(heading_change[GO_STRAIGHT]) < 0.2, heading_change
+    assert abs(heading_change[TURN_RIGHT] + np.pi / 2) < 0.35, heading_change
 
 
 def test_the_pixel_film_shows_the_network_input_beside_the_chase_view(tmp_path):

@@ -198,6 +198,36 @@ def test_with_curve_speed_the_car_slows_for_a_right_turn_and_the_steering_bins_h
         task.close()
 
 
+def test_the_guide_reward_pays_for_steering_as_pure_pursuit_does_and_it_steers_right_into_a_right_turn(walk_to):
+    """guide_reward: the bin nearest the guide's steer earns (almost) all of it, one guide_width
+    away earns none; in route 1's right turn the guide asks for the right half of the bins."""
+    config = PixelConfig(image_size=16, traffic=0, random_start=False, routes=(0, 1, 2), curve_speed=True,
+                         guide_reward=2.0, guide_width=0.25)
+    task = make_task("pixels", config)
+    try:
+        task.reset(0, route=1)
+        turn_in, turn_out, turn = junction_commands(task.world.route)[1]
+        assert turn == TURN_RIGHT
+        walk_to(task, turn_in - 20.0, config.target_speed)
+        steers, followed, in_turn = task.steers, [], []
+        while task.info()["s"] < turn_out:
+            guide = task.guide_steer()
+            nearest = int(np.argmin(np.abs(steers - guide)))
+            step = task.step(nearest)
+            assert not step.terminated
+            assert step.info["guide_steer"] == pytest.approx(guide)
+            followed.append(step.reward_terms["guide"])
+            if turn_in <= step.info["s"]:
+                in_turn.append(guide)
+        spacing = steers[1] - steers[0]
+        assert min(followed) >= config.guide_reward * (1.0 - 0.5 * spacing / config.guide_width) - 1e-9
+        assert np.mean(in_turn) > 0.4 and min(in_turn) > 0.0  # + is right (CARLA)
+        away = int(np.argmin(np.abs(steers - (task.guide_steer() - config.guide_width - 0.01))))
+        assert task.step(away).reward_terms["guide"] == 0.0
+    finally:
+        task.close()
+
+
 def test_curve_speed_changes_nothing_on_a_straight_route():
     config = PixelConfig(image_size=16, traffic=0)
     tasks = [make_task("pixels", replace(config, curve_speed=flag)) for flag in (False, True)]

@@ -2,13 +2,14 @@
 the command line."""
 
 import pytest
+import torch
 from torchrl.envs.utils import RandomPolicy
 
 import mjdrive  # noqa: F401
 from agents.cli import main
 from agents.evaluation.episodes import episode_seeds, run_episodes, summarise
 from agents.learner.checkpoints import load_state
-from agents.learner.policies import load_actor
+from agents.learner.policies import POLICY_DIR, load_actor
 from agents.learner.train import train
 from mjdrive.envs import make_env
 from mjdrive.tasks import BrakingConfig
@@ -105,3 +106,32 @@ def test_short_ray_run_reaches_the_destination_more_often_than_random(tmp_path, 
                for label, cells in (("trained", trained), ("random", random))}
     assert success["trained"] >= success["random"] + 30.0, rows   # percentage points of 10 episodes
     assert returns["trained"] > returns["random"] + 2.0, rows
+
+
+def test_a_run_can_start_from_another_runs_policy_and_refuses_one_that_does_not_fit(tmp_path):
+    """run.init_policy: the Q-network and its target start from the file's weights (a curriculum:
+    empty streets first, then traffic); a file of another network or task is refused by name."""
+    from agents.learner.checkpoints import CheckpointError, load_policy_file
+    from agents.learner.train import Learner, collector_action_spec, start_or_resume
+
+    overrides = {**FAST, "run.frames": "600", "run.init_random_frames": "300", "run.eval_episodes": "1"}
+    train("braking", "dqn", 0, tmp_path / "first", overrides, progress=False)
+    weights = load_policy_file(tmp_path / "first" / "policy.pt").state_dict
+
+    def learner(**more):
+        run, _ = start_or_resume("braking", "dqn", 1, tmp_path / "second", {**overrides, **more}, "", False)
+        return Learner(run, collector_action_spec(run))
+
+    fresh, started = learner(), learner(**{"run.init_policy": str(tmp_path / "first" / "policy.pt")})
+    online = started.actor.module[0].module.state_dict()
+    assert all(torch.equal(online[k], weights[k]) for k in weights)
+    assert not all(torch.equal(fresh.actor.module[0].module.state_dict()[k], weights[k]) for k in weights)
+    targets = list(started.loss.target_value_network_params.values(True, True))
+    weight = next(v for k, v in weights.items() if k.endswith("weight"))
+    assert any(t.shape == weight.shape and torch.equal(t, weight) for t in targets)  # the target starts there too
+    with pytest.raises(CheckpointError, match="run.init_policy .*weights do not fit"):
+        learner(**{"run.init_policy": str(tmp_path / "first" / "policy.pt"), "dqn.hidden": "32,32"})
+    with pytest.raises(CheckpointError, match="run.init_policy: .*task is 'pixels', expected 'braking'"):
+        learner(**{"run.init_policy": str(POLICY_DIR / "pixels_masks64_ddqn_seed0.pt")})
+    with pytest.raises(ValueError, match="run.init_policy must be a policy file"):
+        learner(**{"run.init_policy": str(tmp_path / "missing.pt")})

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import torch
 
@@ -39,6 +40,10 @@ class TrainConfig:
     def validate(self) -> None:
         for part in dataclasses.fields(self):
             getattr(self, part.name).validate()
+        if self.dqn.n_steps > 1 and (self.run.workers > 1 or self.run.ray):
+            raise ValueError(f"dqn.n_steps ({self.dqn.n_steps}) > 1 needs one collector in this process "
+                             f"(run.workers=1, run.ray=false, not {self.run.workers} and {self.run.ray}): "
+                             "n-step returns join each batch to the one before it from the same worlds")
         mode = getattr(self.task, "action_mode", "discrete")
         if mode != "discrete":
             raise ValueError(f"task.action_mode must be 'discrete' to train here (DQN picks among discrete "
@@ -67,6 +72,7 @@ class DQNConfig:
     max_grad_norm: float = 10.0
     loss: str = "smooth_l1"                # "l2" or "smooth_l1" (Huber): rewards reach -400
     reward_scale: float = 0.01             # the learner sees reward x this (the policy's optimum is unchanged)
+    n_steps: int = 1                       # n-step returns (torchrl's MultiStepTransform); 1: one-step TD
 
     def validate(self) -> None:
         check_range("dqn.lr", self.lr, 1e-7, 1.0)
@@ -78,6 +84,7 @@ class DQNConfig:
         check_range("dqn.eps_decay_rate", self.eps_decay_rate, 0.0, 1.0)
         check_range("dqn.buffer_size", self.buffer_size, 1, 10**8, integer=True)
         check_range("dqn.reward_scale", self.reward_scale, 1e-6, 1e3)
+        check_range("dqn.n_steps", self.n_steps, 1, 100, "decisions", integer=True)
         check_range("dqn.random_shift", self.random_shift, 0, 16, "pixels", integer=True)
         check_range("dqn.target_update_interval", self.target_update_interval, 1, 10**7, integer=True)
         if self.network not in NETWORKS:
@@ -124,6 +131,7 @@ class RunConfig:
     ray: bool = False                      # collect on Ray (torchrl's RayCollector), run.workers collectors
     device: str = "cpu"                    # the learner's: networks, loss, replay storage ("cuda", "cuda:1")
     logger: str = "csv"                    # csv (train.csv, eval.csv only), tensorboard, wandb or mlflow, offline
+    init_policy: str = ""                  # a policy file whose weights the Q-network starts from (a curriculum)
 
     def validate(self) -> None:
         check_range("run.episodes", self.episodes, 1, 10**7, integer=True)
@@ -145,6 +153,8 @@ class RunConfig:
                              f"({self.workers}): the workers share the worlds evenly")
         check_device("run.device", self.device)
         check_logger(self.logger)
+        if self.init_policy and not Path(self.init_policy).is_file():
+            raise ValueError(f"run.init_policy must be a policy file, got {self.init_policy!r} (no such file)")
 
 
 @dataclass(frozen=True)
@@ -250,7 +260,8 @@ class PixelTrainConfig(TrainConfig):
 # conditional driving), slowing for the corners, with twice the decisions; junctions64_branched
 # has one network head per command (networks.py), junctions64_5hz decides at 5 Hz, and
 # junctions64_empty drives empty streets (no cars, no traffic lights), junctions64_empty_steer1 also
-# with the full steering range (a 6 m right turn needs 0.73 of it, at seed 003's edge). quick40 learns
+# with the full steering range (a 6 m right turn needs 0.73 of it, at seed 003's edge); the _guide ones
+# are also paid for steering as the route's pure-pursuit guide does (task.guide_reward). quick40 learns
 # lane keeping on empty streets in about a minute (masks at 40 x 40, 5 Hz, a faster epsilon decay
 # and target sync, one gradient step per two decisions): the test suite's pixel learning check.
 _PIXEL_LEVERS = ("task.image_size=64", "task.frame_stack=2", "task.action_repeat=2", "dqn.network=cnn_seed003",
@@ -276,6 +287,13 @@ PIXEL_CONFIGS: dict[str, tuple[str, ...]] = {
     "junctions64_empty": _levers_with("masks", *_JUNCTIONS, "task.traffic=0"),
     "junctions64_empty_steer1": _levers_with("masks", *_JUNCTIONS, "task.traffic=0", "task.max_steer=1.0",
                                              "run.frames=100000"),
+    "junctions64_guide": _levers_with("masks", *_JUNCTIONS, "task.max_steer=1.0", "task.guide_reward=1.0",
+                                      "run.frames=100000"),
+    "junctions64_empty_guide": _levers_with("masks", *_JUNCTIONS, "task.traffic=0", "task.max_steer=1.0",
+                                            "task.guide_reward=1.0", "run.frames=100000"),
+    "junctions64_traffic_from_empty": _levers_with(
+        "masks", *_JUNCTIONS, "task.max_steer=1.0", "task.guide_reward=1.0", "task.max_steps=2500",
+        "run.init_policy=policies/pixels_junctions64_empty_guide_dqn_seed0.pt", "dqn.eps_init=0.2", "run.frames=50000"),
     "quick40": ("task.image=masks", "task.image_size=40", "task.action_repeat=4", "task.traffic=0",
                 "dqn.eps_decay_frames=2000", "dqn.target_update_interval=100", "run.init_random_frames=500",
                 "run.updates_per_batch=4", "run.eval_interval=2000", "run.frames=6000"),

@@ -4,7 +4,8 @@ The builders keep torchrl's names: ``QValueActor`` over a Q-network,
 ``EGreedyModule`` for exploration (or seed 001's softmax sampling), ``DQNLoss`` (delayed target; Double DQN
 picks the next action with the online network) with its value estimator's
 gamma set explicitly, a ``HardUpdate`` of the target network, and a uniform
-``TensorDictReplayBuffer`` over ``LazyTensorStorage``.
+``TensorDictReplayBuffer`` over ``LazyTensorStorage``, fed n-step transitions by
+:class:`NStepReturns` (torchrl's ``MultiStepTransform``) when ``n_steps`` > 1.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torchrl.data import Categorical, LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs.transforms import MultiStepTransform
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate
@@ -112,3 +114,35 @@ def make_buffer(config: DQNConfig, device: torch.device | str = "cpu") -> Tensor
 
 def make_optimizer(loss: DQNLoss, config: DQNConfig) -> torch.optim.Optimizer:
     return torch.optim.Adam(loss.parameters(), lr=config.lr)
+
+
+class NStepReturns:
+    """Collected batches (worlds x time) as n-step transitions: torchrl's ``MultiStepTransform``,
+    with the episode's end carried to the transition that looks ahead to it.
+
+    Each transition's ("next", "reward") becomes the discounted sum of its next ``n_steps``
+    rewards (fewer where the episode ends first), ("next", obs) the observation after them, and
+    "steps_to_next_obs" their count k, by which DQNLoss's value estimator discounts: gamma**k.
+    MultiStepTransform leaves the done flags at step t, so a transition whose window ends in a
+    crash would bootstrap from the crash's final observation; here ("next", "terminated") and
+    ("next", "done") are those of the window's last step. It keeps the last ``n_steps`` steps of
+    each batch until the next one arrives, so batches must come from the same worlds, in order.
+    """
+
+    _END_KEYS = ("done", "terminated", "truncated")
+
+    def __init__(self, n_steps: int, gamma: float):
+        self.transform = MultiStepTransform(n_steps=n_steps, gamma=gamma)
+
+    def __call__(self, batch: TensorDictBase) -> TensorDictBase | None:
+        """The n-step transitions ready from ``batch`` (worlds x time), flat; None until one is."""
+        batch = batch.clone(False)
+        for key in self._END_KEYS:  # copies that the transform moves to the window's end with the observation
+            batch.set(("next", f"window_{key}"), batch.get(("next", key)).clone())
+        out = self.transform.inv(batch)
+        if out is None:
+            return None
+        for key in self._END_KEYS:
+            out.set(("next", key), out.get(("next", f"window_{key}")))
+            del out["next", f"window_{key}"]
+        return out.reshape(-1)

@@ -56,6 +56,25 @@ def load_actor(path: str | Path, task: str) -> tuple[QValueActor, PolicyFile]:
     return actor_from_policy(policy), policy
 
 
+def start_from_policy(actor: QValueActor, path: str | Path, task: str, network: str,
+                      input_keys: tuple[str, ...]) -> PolicyFile:
+    """Load the weights of the ``task`` policy file at ``path`` into ``actor``'s Q-network (of kind
+    ``network``, reading ``input_keys``): training that starts from another run's policy. The file
+    must be of the same task, network and inputs, its weights of the same shapes."""
+    try:
+        policy = load_policy_file(path, task=task)
+    except CheckpointError as error:
+        raise CheckpointError(f"run.init_policy: {error}") from None
+    for name, have, want in (("network", policy.network, network), ("input_keys", policy.input_keys, list(input_keys))):
+        if have != want:
+            raise CheckpointError(f"run.init_policy {path}: {name} is {have!r}, this run's is {want!r}")
+    try:
+        actor.module[0].module.load_state_dict(policy.state_dict)
+    except RuntimeError as error:
+        raise CheckpointError(f"run.init_policy {path}: its weights do not fit this run's network: {error}") from None
+    return policy
+
+
 def task_config_of(policy: PolicyFile):
     """The task config the policy was trained with (from its file), so that it is evaluated with the
     same observation and action settings (heading preview, speed limit, steering bins, ...)."""

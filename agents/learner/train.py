@@ -37,6 +37,7 @@ from agents.evaluation.episodes import episode_seeds, run_episodes, summarise
 from agents.learner.checkpoints import PolicyFile, load_state, save_state
 from agents.learner.config import ALGORITHMS
 from agents.learner.dqn import (
+    NStepReturns,
     make_actor,
     make_buffer,
     make_exploration,
@@ -47,6 +48,7 @@ from agents.learner.dqn import (
 )
 from agents.learner.loggers import CSVLog, flush_logger, make_logger
 from agents.learner.networks import joined_vector_spec
+from agents.learner.policies import start_from_policy
 from agents.registry import record, train_config
 from agents.rules.avoidance import AvoidanceLayer
 from mjdrive.configs import flatten
@@ -115,7 +117,10 @@ class Learner:
         self.keys = task_class.input_keys(run.config.task)
         self.specs = [task_class.policy_specs(run.config.task)[k] for k in self.keys]
         action_spec = action_spec.to(self.device)
-        self.actor = make_actor(self.specs, self.keys, action_spec, dqn).to(self.device)
+        self.actor = make_actor(self.specs, self.keys, action_spec, dqn)
+        if run.config.run.init_policy:  # before the loss copies the weights into its target network
+            start_from_policy(self.actor, run.config.run.init_policy, run.task, dqn.network, self.keys)
+        self.actor = self.actor.to(self.device)
         self.actor.eval()  # acting uses batch normalisation's running statistics; only updates train
         self.exploration = make_exploration(action_spec, dqn).to(self.device)
         self.policy = make_policy(self.actor, self.exploration)
@@ -127,8 +132,20 @@ class Learner:
         self.target = make_target_updater(self.loss, dqn)
         self.optimizer = make_optimizer(self.loss, dqn)
         self.buffer = make_buffer(dqn, self.device)
+        self.n_step = NStepReturns(dqn.n_steps, dqn.gamma) if dqn.n_steps > 1 else None
         self.num_actions = int(action_spec.n)
         self.dqn = dqn
+
+    def store(self, batch) -> None:
+        """A collected batch (worlds x time) into the replay buffer, as n-step transitions with
+        ``dqn.n_steps`` > 1; what only logging reads is left out."""
+        batch = batch.exclude("info", ("next", "info"), "episode_reward", ("next", "episode_reward"),
+                              "avoidance_intervened")
+        if self.n_step is not None:
+            batch = self.n_step(batch)
+            if batch is None:
+                return
+        self.buffer.extend(batch.reshape(-1))
 
     def update(self, steps: int) -> list[float]:
         """``steps`` gradient steps on replayed batches, the target synced as configured; their losses."""
@@ -334,9 +351,8 @@ def train(task: str, algo: str, seed: int, out: str | Path, overrides: dict[str,
                disable=not progress, mininterval=1.0)
     for data in collector:
         # store
+        learner.store(data)
         data = data.reshape(-1)
-        learner.buffer.extend(data.exclude("info", ("next", "info"), "episode_reward", ("next", "episode_reward"),
-                                           "avoidance_intervened"))
         counters["frames"] += data.numel()
         learner.exploration.step(data.numel())
         done = data.get(("next", "done")).reshape(-1)

@@ -22,9 +22,13 @@ events trigger penalty signals". Per step here:
     lane_reward * max(0, 1 - |d| / lane_reward_width)
   + speed_reward * max(0, 1 - |v - v_target| / v_target)
   + progress_reward * v cos(phi) / v_target
+  + guide_reward * max(0, 1 - |steer - steer_guide| / guide_width)
   + collision_penalty [collision] + departure_penalty [departure]
 where a departure is |d| > departure_distance (into the oncoming lane) or the
-car's centre leaving the road (over the curb on the right).
+car's centre leaving the road (over the curb on the right). ``steer_guide`` is the
+pure-pursuit steer along the route (seed 000's guide pi_sub, clipped to the bins'
+range) at the decision: a reward from the route's geometry, which the policy never
+sees, for turning as the road turns (off by default: seed 003 has no such term).
 Episodes end on a collision, a lane departure, the route's end, or after
 ``max_steps``. A camera cannot tell where a route turns, so the task drives
 the town's straight routes (3-6), through two intersections each, among traffic.
@@ -53,7 +57,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from mjdrive.checks import check_range
-from mjdrive.controllers import FollowerConfig, SpeedPID, speed_profile
+from mjdrive.controllers import FollowerConfig, PurePursuit, SpeedPID, speed_profile
 from mjdrive.roads import wrap_angle
 from mjdrive.roads.town import STRAIGHT_ROUTES, TownConfig, make_town
 from mjdrive.scene import SceneConfig
@@ -116,6 +120,8 @@ class PixelConfig:
     lane_reward_width: float = 1.75      # m: ... falling to 0 at this |d| (half a town lane)
     speed_reward: float = 0.5            # per step at the target speed
     progress_reward: float = 0.0         # per step at the target speed along the lane (v cos(phi) / v_target)
+    guide_reward: float = 0.0            # per decision steering as the pure-pursuit guide does ...
+    guide_width: float = 0.25            # ... falling to 0 this far from its steer (CARLA steer)
     collision_penalty: float = -100.0
     departure_penalty: float = -100.0
     departure_distance: float = 2.0      # m of |d| that is a lane departure, as is leaving the road (ends it)
@@ -135,6 +141,7 @@ class PixelConfig:
     scenery_seed: int = 0
     town: TownConfig = field(default_factory=TownConfig)  # the town's layout (blocks, pitch, lane width, ...)
     speed_control: FollowerConfig = field(default_factory=FollowerConfig)  # its speed_kp / speed_ki
+    guide: FollowerConfig = field(default_factory=FollowerConfig)  # the guide's lookahead (guide_reward)
     idm: IDMConfig = field(default_factory=IDMConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
 
@@ -148,6 +155,8 @@ class PixelConfig:
         check_range("PixelConfig.depth_range", self.depth_range, 1.0, 500.0, "m")
         check_range("PixelConfig.frame_stack", self.frame_stack, 1, 8, integer=True)
         check_range("PixelConfig.progress_reward", self.progress_reward, 0.0, 100.0)
+        check_range("PixelConfig.guide_reward", self.guide_reward, 0.0, 100.0)
+        check_range("PixelConfig.guide_width", self.guide_width, 0.01, 2.0, "CARLA steer")
         check_range("PixelConfig.max_speed", self.max_speed, self.target_speed, 70.0, "m/s")
         check_range("PixelConfig.lane_reward_width", self.lane_reward_width, 0.1, 10.0, "m")
         check_range("PixelConfig.departure_distance", self.departure_distance, 0.5, 10.0, "m")
@@ -168,6 +177,7 @@ class PixelConfig:
             raise ValueError(f"PixelConfig.routes must be town route indices in [0, 6], got {self.routes!r}")
         check_action_mode("PixelConfig", self.action_mode)
         self.speed_control.validate()
+        self.guide.validate()
         self.sensors.validate()
         self.town.validate()
 
@@ -198,7 +208,7 @@ class PixelTask(TaskBase):
     name = "pixels"
     observation_key = OBSERVATION_KEY
     policy_keys = (OBSERVATION_KEY, SPEED_KEY)  # the image, then the speed
-    info_keys = ("reason", "speed", "d", "phi", "s", "x", "y", "steer")
+    info_keys = ("reason", "speed", "d", "phi", "s", "x", "y", "steer", "guide_steer")
 
     def __init__(self, config: PixelConfig | None = None):
         self.config = cfg = config or PixelConfig()
@@ -217,6 +227,8 @@ class PixelTask(TaskBase):
         self.controls_per_decision = cfg.action_repeat
         self.max_decisions = cfg.max_steps
         self._steer = 0.0
+        self._guide: PurePursuit | None = None
+        self._guide_steer = 0.0  # the guide's steer at this decision (guide_reward)
         self._collided = False
         self._state = None
         self._departed = False
@@ -256,6 +268,7 @@ class PixelTask(TaskBase):
         self._frames.clear()
         self._state = None
         self._junctions = junction_commands(world.route)
+        self._guide = PurePursuit(world.route, world.car.params, cfg.guide)
         if cfg.curve_speed:
             self._curve_profile = speed_profile(world.route, replace(cfg.speed_control, cruise_speed=cfg.target_speed))
 
@@ -266,6 +279,7 @@ class PixelTask(TaskBase):
             self._given, self._steer = action, action.steer
         else:
             self._steer = float(self.steers[action])
+        self._guide_steer = self.guide_steer()
         self._collided = False
 
     def controls(self) -> Controls:
@@ -303,6 +317,7 @@ class PixelTask(TaskBase):
             "lane": cfg.lane_reward * max(0.0, 1.0 - abs(d) / cfg.lane_reward_width),
             "speed": cfg.speed_reward * max(0.0, 1.0 - abs(speed - self._planned_speed()) / cfg.target_speed),
             "progress": cfg.progress_reward * speed * float(np.cos(self._state.phi[0])) / cfg.target_speed,
+            "guide": cfg.guide_reward * max(0.0, 1.0 - abs(self._steer - self._guide_steer) / cfg.guide_width),
             "collision": cfg.collision_penalty * float(self._collided),
             "departure": cfg.departure_penalty * float(self._departed and not self._collided),
         })
@@ -311,7 +326,14 @@ class PixelTask(TaskBase):
         world, state = self.world, self._state
         x, y, _ = world.car.pose(world.data)
         return {"speed": world.car.speed(world.data), "d": float(state.d[0]), "phi": float(state.phi[0]),
-                "s": float(state.s[0]), "x": float(x), "y": float(y), "steer": self._steer}
+                "s": float(state.s[0]), "x": float(x), "y": float(y), "steer": self._steer,
+                "guide_steer": self._guide_steer}
+
+    def guide_steer(self) -> float:
+        """The pure-pursuit guide's CARLA steer now along the route, clipped to +-max_steer."""
+        world, limit = self.world, self.config.max_steer
+        steer = self._guide.steer(world.car.pose(world.data), world.car.speed(world.data), world.progress)
+        return min(max(steer, -limit), limit)
 
     def _planned_speed(self) -> float:
         """30 km/h or, with ``curve_speed``, the route's speed profile where the car is (m/s):
