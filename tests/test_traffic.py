@@ -6,7 +6,7 @@ import pytest
 
 import mjdrive  # noqa: F401
 from mjdrive.roads import HighwayConfig, make_highway, make_town
-from mjdrive.traffic import (EgoOnRoad, HighwayTraffic, HighwayTrafficConfig, IDMConfig, PedestrianConfig,
+from mjdrive.traffic import (EgoOnRoad, HighwayTraffic, HighwayTrafficConfig, IDMConfig, MOBILConfig, PedestrianConfig,
                              PoissonConfig, TownTraffic, TownTrafficConfig, idm_acceleration)
 from mjdrive.traffic.pedestrians import CROSSING
 
@@ -214,12 +214,17 @@ def test_world_traffic_moves_kinematic_cars_and_the_ego_can_hit_them():
     from mjdrive.world import World
 
     network = make_highway(HighwayConfig(length=2000.0))
-    world = World(network, traffic=HighwayTrafficConfig(vehicles=30))
+    # No lane changes (no gain reaches the threshold): the cars ahead in the ego's lane stay in it, so
+    # the hit does not hang on a glancing contact with a car pulling out (one that MuJoCo 4.1 registered
+    # and 4.2 missed by millimetres).
+    no_lane_changes = MOBILConfig(threshold=1e9)
+    world = World(network, traffic=HighwayTrafficConfig(vehicles=30, mobil=no_lane_changes))
     world.reset(route=1, s=100.0, speed=25.0, seed=4)
     traffic = world.traffic
     start = traffic.poses()[traffic.active].copy()
     hit = []
-    for _ in range(200):  # full throttle, no braking: the ego runs into whoever is ahead
+    # 15 s at full throttle, no braking: the ego (up to 40 m/s) runs into the car ahead (<= 30 m/s).
+    for _ in range(300):
         world.step(Controls(throttle=1.0))
         hit.append(world.contacts.strongest_class)
     moved = np.hypot(*(traffic.poses()[traffic.active][:, :2] - start[:, :2]).T)
