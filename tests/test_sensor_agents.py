@@ -13,26 +13,14 @@ from agents.learner.checkpoints import CheckpointError, PolicyFile
 from agents.learner.config import PIXEL_CONFIGS
 from agents.learner.dqn import SoftmaxSampling, make_actor, make_buffer
 from agents.learner.networks import RandomShift, build_q_network, joined_vector_spec
-from agents.learner.policies import (
-    POLICY_DIR,
-    actor_from_policy,
-    load_actor,
-    task_config_of,
-)
+from agents.learner.policies import POLICY_DIR, actor_from_policy, load_actor, task_config_of
 from agents.registry import train_config
 from mjdrive.configs import flatten, parse_overrides
 from mjdrive.envs import make_env
 from mjdrive.roads import wrap_angle
 from mjdrive.tasks import PixelConfig, PixelTask, make_task
-from mjdrive.tasks.pixels import (
-    COMMAND_KEY,
-    COMMANDS,
-    GO_STRAIGHT,
-    SPEED_KEY,
-    TURN_LEFT,
-    TURN_RIGHT,
-    junction_commands,
-)
+from mjdrive.tasks.pixels import (COMMAND_KEY, COMMANDS, GO_STRAIGHT, SPEED_KEY, TURN_LEFT, TURN_RIGHT,
+                                  junction_commands)
 from mjdrive.tasks.pixels import OBSERVATION_KEY as PIXELS
 
 
