@@ -6,8 +6,8 @@ import pytest
 
 import mjdrive  # noqa: F401
 from mjdrive.roads import HighwayConfig, make_highway, make_town
-from mjdrive.traffic import (EgoOnRoad, HighwayTraffic, HighwayTrafficConfig, IDMConfig, MOBILConfig, PedestrianConfig,
-                             PoissonConfig, TownTraffic, TownTrafficConfig, idm_acceleration)
+from mjdrive.traffic import (EgoOnRoad, HighwayTraffic, HighwayTrafficConfig, IDMConfig, MOBILConfig,
+                             PedestrianConfig, PoissonConfig, TownTraffic, TownTrafficConfig, idm_acceleration)
 from mjdrive.traffic.pedestrians import CROSSING
 
 FOOTPRINT = np.array([[2.3, 0.9], [2.3, -0.9], [-2.2, -0.9], [-2.2, 0.9]])
