@@ -8,8 +8,11 @@ already holds a finished run), then evaluates its final policy greedily on the
 same ``--episodes`` episodes drawn from ``--eval-seed`` (as ``mjdrive eval pixels``
 does: one world, so every policy meets the same starts and traffic) and prints
 success, collisions, lane departures, mean lane deviation, episode length and
-return as mean ± spread over seeds, the training time of each run, and the
-greedy inference latency per frame on one thread. Rerun with:
+return as mean ± spread over seeds, where along each route the episodes that did not
+complete ended, the training time of each run, and the greedy inference latency per
+frame on one thread. A configuration of ``PIXEL_STAGES`` (a curriculum's later stage)
+first trains the stage before it with the same algorithm and seed, and starts from that
+run's best.pt. Rerun with:
 
     python scripts/pixels_dqn_ddqn.py [--configs seed003] [--algos dqn ddqn] [--seeds 0 1 2]
         [--episodes 20] [--eval-seed 2024] [--jobs 2] [--policy last|best] [task.key=value ...]
@@ -43,7 +46,7 @@ from agents.evaluation.episodes import (
 from agents.evaluation.latency import pixel_latency
 from agents.evaluation.report import plot_collision_rate, plot_seed_spread, table
 from agents.learner.checkpoints import load_policy_file
-from agents.learner.config import PIXEL_CONFIGS
+from agents.learner.config import PIXEL_CONFIGS, PIXEL_STAGES
 from agents.learner.experiments import train_run
 from agents.learner.policies import Policy
 from agents.registry import record, train_config
@@ -53,6 +56,7 @@ from mjdrive.files import write_text_atomically
 
 RUNS = Path("runs")
 CONFIGS = PIXEL_CONFIGS  # the named configurations: mjdrive train pixels overrides
+STAGES = PIXEL_STAGES  # configurations that start from another's run of the same algorithm and seed
 MEASURES = (("collisions", 100, " %"), ("departures", 100, " %"), ("success", 100, " %"),
             ("mean_abs_d", 1, " m"), ("mean_length", 1, ""), ("mean_return", 1, ""))
 
@@ -62,7 +66,14 @@ def run_dir(config: str, algo: str, seed: int) -> Path:
 
 
 def train(config: str, algo: str, seed: int) -> None:
-    train_run("pixels", algo, seed, run_dir(config, algo, seed), list(CONFIGS[config]))
+    """Train the run of ``config``, ``algo`` and ``seed``; a curriculum stage (:data:`STAGES`) first
+    trains the stage before it and starts from that run's best policy."""
+    overrides = list(CONFIGS[config])
+    if config in STAGES:
+        before = STAGES[config]
+        train(before, algo, seed)
+        overrides.append(f"run.init_policy={run_dir(before, algo, seed) / 'best.pt'}")
+    train_run("pixels", algo, seed, run_dir(config, algo, seed), overrides)
 
 
 def evaluation_task(config, task_overrides: tuple[str, ...] = ()):
@@ -93,17 +104,48 @@ def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int, w
     """The summary (a dict of :class:`Summary` fields) of the run's final policy (``which='last'``:
     policy.pt) or of its best evaluation during training (``'best'``: best.pt) over ``episodes``
     episodes from ``eval_seed``, in the task config with ``task_overrides``; cached in the run directory."""
-    name = {"last": "policy", "best": "best"}[which]
-    seed_part = "" if eval_seed == EVAL_SEED else f"_eval{eval_seed}"
-    task_part = "".join(f"_{pair.removeprefix('task.')}" for pair in sorted(task_overrides))
-    cache = run_dir(config, algo, seed) / (f"summary{'' if which == 'last' else '_best'}_{episodes}{seed_part}"
-                                           f"{task_part}.json")
+    cache = evaluation_file("summary", config, algo, seed, episodes, eval_seed, which, task_overrides)
     if cache.exists():
         return json.loads(cache.read_text())
+    name = {"last": "policy", "best": "best"}[which]
     policy = load(run_dir(config, algo, seed) / f"{name}.pt", task_overrides)
-    summary = asdict(summarise(episodes_of(policy, episodes, eval_seed), record("pixels").success))
+    ran = episodes_of(policy, episodes, eval_seed)
+    summary = asdict(summarise(ran, record("pixels").success))
+    places = evaluation_file("endings", config, algo, seed, episodes, eval_seed, which, task_overrides)
+    write_text_atomically(places, json.dumps(endings(ran)))
     write_text_atomically(cache, json.dumps(summary))
     return summary
+
+
+def evaluation_file(kind: str, config: str, algo: str, seed: int, episodes: int, eval_seed: int, which: str,
+                    task_overrides: tuple[str, ...]) -> Path:
+    """The run directory's file of one evaluation's ``kind`` ("summary" or "endings")."""
+    seed_part = "" if eval_seed == EVAL_SEED else f"_eval{eval_seed}"
+    task_part = "".join(f"_{pair.removeprefix('task.')}" for pair in sorted(task_overrides))
+    return run_dir(config, algo, seed) / (f"{kind}{'' if which == 'last' else '_best'}_{episodes}{seed_part}"
+                                          f"{task_part}.json")
+
+
+def endings(episodes: list) -> list[dict]:
+    """Where each episode started and ended (m, world frame; s along its route), why it ended and
+    its length (decisions): to find where on the routes the failures happen."""
+    return [{"start_x": e.trace["x"][0], "start_y": e.trace["y"][0], "end_x": e.trace["x"][-1],
+             "end_y": e.trace["y"][-1], "end_s": e.trace["s"][-1], "reason": e.reason_name, "length": e.length}
+            for e in episodes]
+
+
+def ending_rows(run: str, ended: list[dict]) -> list[str]:
+    """Table rows of ``ended`` (see :func:`endings`), one per route start: how many completed, and
+    where along the route each of the others ended, and why."""
+    routes: dict[tuple[float, float], list[dict]] = {}
+    for e in ended:
+        routes.setdefault((round(e["start_x"]), round(e["start_y"])), []).append(e)
+    rows = []
+    for start, episodes in sorted(routes.items()):
+        failed = sorted((e for e in episodes if e["reason"] != "completed"), key=lambda e: e["end_s"])
+        where = ", ".join(f"{e['end_s']:.0f}: {e['reason']}" for e in failed) or "-"
+        rows.append(f"| {run} | {start} | {len(episodes)} | {len(episodes) - len(failed)} | {where} |")
+    return rows
 
 
 def random_row(config: str, episodes: int, eval_seed: int, task_overrides: tuple[str, ...] = ()) -> tuple[str, Summary]:
@@ -162,6 +204,14 @@ def main() -> None:
     print("\nper run, and uniform-random steering on the same episodes")
     rows = [(f"{config} {algo} seed {seed}", Summary(**scores[(config, algo, seed)])) for config, algo, seed in jobs]
     print(table(rows + baselines, record("pixels").columns))
+    print("\nwhere the episodes that did not complete ended, by route (its start, m); s along the route (m)")
+    print("| run | route start (x, y) | episodes | completed | ended at s (m): reason |")
+    print("|---|---|---|---|---|")
+    for job in jobs:
+        places = evaluation_file("endings", *job, args.episodes, args.eval_seed, args.policy, overrides)
+        if places.exists():  # evaluations cached before the endings were kept have none
+            for line in ending_rows(" ".join(map(str, job)), json.loads(places.read_text())):
+                print(line)
     print("\n| run | command | frames | episodes | training time (s) |")
     print("|---|---|---|---|---|")
     for job in jobs:

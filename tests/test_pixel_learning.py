@@ -8,10 +8,10 @@ scripts/pixels_dqn_ddqn.py.
 
 import mjdrive  # noqa: F401
 from agents.evaluation.episodes import episode_seeds, run_episodes, summarise
-from agents.learner.config import PIXEL_CONFIGS
+from agents.learner.config import PIXEL_CONFIGS, PIXEL_STAGES
 from agents.learner.policies import Policy
 from agents.learner.train import train
-from agents.registry import record
+from agents.registry import record, train_config
 from mjdrive.configs import parse_overrides
 from mjdrive.envs import make_env
 
@@ -36,3 +36,19 @@ def test_a_short_pixel_run_reaches_the_route_end_where_random_steering_departs(t
     assert random.success == 0.0 and random.departures >= 0.8  # random steering leaves the lane
     assert learned.success >= 0.7
     assert learned.mean_abs_d < random.mean_abs_d - 0.2
+
+
+def test_a_curriculum_stage_can_start_from_the_weights_of_the_stage_before_it():
+    """A stage's run starts from the earlier stage's best.pt (scripts/pixels_dqn_ddqn.py), which
+    only fits if both see the same input through the same network; the stage sets no file itself."""
+    def config(name):
+        return train_config("pixels", parse_overrides(list(PIXEL_CONFIGS[name])))
+
+    assert PIXEL_STAGES
+    for stage, before in PIXEL_STAGES.items():
+        later, earlier = config(stage), config(before)
+        assert later.run.init_policy == ""
+        for field in ("image", "image_size", "frame_stack", "command", "steering_bins", "max_steer"):
+            assert getattr(later.task, field) == getattr(earlier.task, field), field
+        assert (later.dqn.network, later.dqn.hidden) == (earlier.dqn.network, earlier.dqn.hidden)
+        assert later.task.traffic > earlier.task.traffic == 0  # the later stage brings the traffic back

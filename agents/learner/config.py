@@ -261,9 +261,11 @@ class PixelTrainConfig(TrainConfig):
 # has one network head per command (networks.py), junctions64_5hz decides at 5 Hz, and
 # junctions64_empty drives empty streets (no cars, no traffic lights), junctions64_empty_steer1 also
 # with the full steering range (a 6 m right turn needs 0.73 of it, at seed 003's edge); the _guide ones
-# are also paid for steering as the route's pure-pursuit guide does (task.guide_reward). quick40 learns
-# lane keeping on empty streets in about a minute (masks at 40 x 40, 5 Hz, a faster epsilon decay
-# and target sync, one gradient step per two decisions): the test suite's pixel learning check.
+# are also paid for steering as the route's pure-pursuit guide does (task.guide_reward). The _traffic_
+# ones bring the 10 cars and the traffic lights back for a policy that learned the empty streets, with
+# less exploration and room to wait at red lights. quick40 learns lane keeping on empty streets in about
+# a minute (masks at 40 x 40, 5 Hz, a faster epsilon decay and target sync, one gradient step per two
+# decisions): the test suite's pixel learning check; quick40_nstep3 is quick40 with 3-step returns.
 _PIXEL_LEVERS = ("task.image_size=64", "task.frame_stack=2", "task.action_repeat=2", "dqn.network=cnn_seed003",
                  "dqn.target_update_interval=250")
 _JUNCTIONS = ("task.routes=0,1,2", "task.command=true", "task.curve_speed=true", "run.frames=80000")
@@ -294,10 +296,19 @@ PIXEL_CONFIGS: dict[str, tuple[str, ...]] = {
     "junctions64_traffic_from_empty": _levers_with(
         "masks", *_JUNCTIONS, "task.max_steer=1.0", "task.guide_reward=1.0", "task.max_steps=2500",
         "run.init_policy=policies/pixels_junctions64_empty_guide_dqn_seed0.pt", "dqn.eps_init=0.2", "run.frames=50000"),
+    "junctions64_traffic_after_empty": _levers_with(
+        "masks", *_JUNCTIONS, "task.max_steer=1.0", "task.guide_reward=1.0", "task.max_steps=2500",
+        "dqn.eps_init=0.2", "run.frames=50000"),  # run.init_policy from PIXEL_STAGES
     "quick40": ("task.image=masks", "task.image_size=40", "task.action_repeat=4", "task.traffic=0",
                 "dqn.eps_decay_frames=2000", "dqn.target_update_interval=100", "run.init_random_frames=500",
                 "run.updates_per_batch=4", "run.eval_interval=2000", "run.frames=6000"),
 }
+PIXEL_CONFIGS["quick40_nstep3"] = (*PIXEL_CONFIGS["quick40"], "dqn.n_steps=3")  # the n-step lever, alone
+
+# Curriculum stages: a configuration here starts from the best policy (best.pt) of the same algorithm
+# and seed's run of the configuration it names (scripts/pixels_dqn_ddqn.py trains that stage first).
+# junctions64_traffic_from_empty is the same stage, every seed from one shipped Deep Q-Network file.
+PIXEL_STAGES: dict[str, str] = {"junctions64_traffic_after_empty": "junctions64_empty_guide"}
 
 
 @dataclass(frozen=True)
