@@ -17,8 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +26,7 @@ import mjdrive  # noqa: F401  (EGL before MuJoCo)
 from agents.evaluation.episodes import EVAL_SEED, summarise
 from agents.evaluation.highway import PAPER, density_sweep
 from agents.evaluation.report import plot_collision_rate, plot_density
+from agents.evaluation.workers import process_pool
 from agents.learner.checkpoints import load_state
 from agents.learner.experiments import train_run
 from agents.learner.policies import Policy
@@ -76,7 +76,7 @@ def main() -> None:
     with ThreadPoolExecutor(args.jobs) as pool:  # each job is a training process
         list(pool.map(lambda job: train(*job), jobs))
     # Evaluations run in worker processes: in threads they would share one interpreter lock.
-    with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with process_pool(args.jobs) as pool:
         results = pool.map(evaluate, *zip(*jobs), [args.episodes] * len(jobs))
         scores = dict(zip(jobs, results))
     print("| algorithm | vehicles | episodes | success | mean reward | mean duration (s) | paper |")

@@ -16,14 +16,14 @@ Rerun with:
 from __future__ import annotations
 
 import argparse
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
 from agents.evaluation.episodes import EVAL_SEED
 from agents.evaluation.highway import AVOIDANCE_COLUMNS, avoidance_rows
 from agents.evaluation.report import plot_collision_rate, table
+from agents.evaluation.workers import process_pool
 from agents.learner.experiments import train_run
 from agents.learner.policies import Policy
 from agents.registry import record
@@ -59,7 +59,7 @@ def main() -> None:
     paths = [None, run_dir(True, args.seed) / "policy.pt", run_dir(False, args.seed) / "policy.pt"]
     labels = ["random", "DDQN trained with the layer", "DDQN trained without it"]
     # Evaluations run in worker processes: in threads they would share one interpreter lock.
-    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with process_pool(2) as pool:
         tables = list(pool.map(evaluate, paths, labels, [args.episodes] * len(paths)))
     for rows in tables:
         print(table(rows, AVOIDANCE_COLUMNS))

@@ -9,7 +9,8 @@ same ``--episodes`` episodes drawn from ``--eval-seed`` (as ``mjdrive eval pixel
 does: one world, so every policy meets the same starts and traffic) and prints
 success, collisions, lane departures, mean lane deviation, episode length and
 return as mean ± spread over seeds, where along each route the episodes that did not
-complete ended, the training time of each run, and the greedy inference latency per
+complete ended (with ``task.random_start=false``, from the routes' starts), the
+training time of each run, and the greedy inference latency per
 frame on one thread. A configuration of ``PIXEL_STAGES`` (a curriculum's later stage)
 first trains the stage before it with the same algorithm and seed, and starts from that
 run's best.pt. Rerun with:
@@ -28,8 +29,8 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict
 from pathlib import Path
 
@@ -45,6 +46,7 @@ from agents.evaluation.episodes import (
 )
 from agents.evaluation.latency import pixel_latency
 from agents.evaluation.report import plot_collision_rate, plot_seed_spread, table
+from agents.evaluation.workers import process_pool
 from agents.learner.checkpoints import load_policy_file
 from agents.learner.config import PIXEL_CONFIGS, PIXEL_STAGES
 from agents.learner.experiments import train_run
@@ -134,17 +136,19 @@ def endings(episodes: list) -> list[dict]:
             for e in episodes]
 
 
-def ending_rows(run: str, ended: list[dict]) -> list[str]:
+def ending_rows(run: str, ended: list[dict], bin_m: float = 10.0) -> list[str]:
     """Table rows of ``ended`` (see :func:`endings`), one per route start: how many completed, and
-    where along the route each of the others ended, and why."""
+    how many of the others ended where along the route (s to the nearest ``bin_m``), and why."""
     routes: dict[tuple[float, float], list[dict]] = {}
     for e in ended:
         routes.setdefault((round(e["start_x"]), round(e["start_y"])), []).append(e)
     rows = []
     for start, episodes in sorted(routes.items()):
-        failed = sorted((e for e in episodes if e["reason"] != "completed"), key=lambda e: e["end_s"])
-        where = ", ".join(f"{e['end_s']:.0f}: {e['reason']}" for e in failed) or "-"
-        rows.append(f"| {run} | {start} | {len(episodes)} | {len(episodes) - len(failed)} | {where} |")
+        failed = Counter((round(e["end_s"] / bin_m) * bin_m, e["reason"]) for e in episodes
+                         if e["reason"] != "completed")
+        where = ", ".join(f"{count} {reason} at {s:.0f}" for (s, reason), count in sorted(failed.items()))
+        completed = len(episodes) - sum(failed.values())
+        rows.append(f"| {run} | {start} | {len(episodes)} | {completed} | {where or '-'} |")
     return rows
 
 
@@ -182,7 +186,7 @@ def main() -> None:
     with ThreadPoolExecutor(args.jobs) as pool:  # each job is a training process
         list(pool.map(lambda job: train(*job), jobs))
     # Evaluations run in worker processes: in threads they would share one interpreter lock.
-    with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with process_pool(args.jobs) as pool:
         count = len(jobs)
         scores = dict(zip(jobs, pool.map(evaluate, *zip(*jobs), [args.episodes] * count,
                                          [args.eval_seed] * count, [args.policy] * count, [overrides] * count)))
@@ -204,14 +208,15 @@ def main() -> None:
     print("\nper run, and uniform-random steering on the same episodes")
     rows = [(f"{config} {algo} seed {seed}", Summary(**scores[(config, algo, seed)])) for config, algo, seed in jobs]
     print(table(rows + baselines, record("pixels").columns))
-    print("\nwhere the episodes that did not complete ended, by route (its start, m); s along the route (m)")
-    print("| run | route start (x, y) | episodes | completed | ended at s (m): reason |")
-    print("|---|---|---|---|---|")
-    for job in jobs:
-        places = evaluation_file("endings", *job, args.episodes, args.eval_seed, args.policy, overrides)
-        if places.exists():  # evaluations cached before the endings were kept have none
-            for line in ending_rows(" ".join(map(str, job)), json.loads(places.read_text())):
-                print(line)
+    if "task.random_start=false" in overrides:  # episodes from the routes' starts: one row per route
+        print("\nwhere the episodes that did not complete ended, by route (its start, m); s along the route (m)")
+        print("| run | route start (x, y) | episodes | completed | the others: how many, why, at s (m) |")
+        print("|---|---|---|---|---|")
+        for job in jobs:
+            places = evaluation_file("endings", *job, args.episodes, args.eval_seed, args.policy, overrides)
+            if places.exists():  # evaluations cached before the endings were kept have none
+                for line in ending_rows(" ".join(map(str, job)), json.loads(places.read_text())):
+                    print(line)
     print("\n| run | command | frames | episodes | training time (s) |")
     print("|---|---|---|---|---|")
     for job in jobs:
@@ -223,11 +228,13 @@ def main() -> None:
     print(f"\ngreedy inference per frame ({' '.join(map(str, first))}), one thread: {latency.total_ms:.2f} ms "
           f"(camera image {latency.render_ms:.2f} ms, network {latency.network_ms:.2f} ms; seed 003's budget 50 ms)")
     plots = Path(args.plots)
-    name = "pixels_training.png" if args.configs == ["seed003"] else f"pixels_training_{'_'.join(args.configs)}.png"
+    # named by the configurations, and by the algorithm where only one was asked for
+    asked = "_".join(args.configs) + ("" if sorted(args.algos) == ["ddqn", "dqn"] else "_" + "_".join(args.algos))
+    name = "pixels_training.png" if asked == "seed003" else f"pixels_training_{asked}.png"
     plot_collision_rate(plots / name, {" ".join(map(str, job)): run_dir(*job) / "train.csv" for job in jobs},
                         "pixels: collision rate over training (last 20 episodes)")
     print(f"plot         {plots / name}")
-    spread = f"pixels_seeds_{'_'.join(args.configs)}.png"
+    spread = f"pixels_seeds_{asked}.png"
     plot_seed_spread(plots / spread, {f"{config} {algo}": [run_dir(config, algo, seed) for seed in args.seeds]
                                       for config in args.configs for algo in args.algos},
                      "pixels: learning curves, mean and range over seeds")

@@ -102,8 +102,7 @@ class EpisodeRunner:
 
     def _run_in_workers(self, job, seeds, progress, desc) -> list[Episode]:
         if self._pool is None:
-            inherit_worker_env()
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=get_context("spawn"))
+            self._pool = process_pool(self.workers)
         futures = [self._pool.submit(run_one_episode, job, k, seed) for k, seed in enumerate(seeds)]
         return _gather((future.result() for future in as_completed(futures)), len(seeds), progress, desc)
 
@@ -127,6 +126,14 @@ class EpisodeRunner:
         if self._pool is not None:
             self._pool.shutdown(cancel_futures=True)
             self._pool = None
+
+
+def process_pool(processes: int) -> ProcessPoolExecutor:
+    """``processes`` spawned worker processes with mjdrive's one-thread settings
+    (:data:`agents.cluster.WORKER_ENV`): two torch processes of two threads each on two cores slow
+    each other down many times over."""
+    inherit_worker_env()
+    return ProcessPoolExecutor(processes, mp_context=get_context("spawn"))
 
 
 def _gather(episodes, count: int, progress, desc: str) -> list[Episode]:
