@@ -208,7 +208,7 @@ def main() -> None:
     print("\nper run, and uniform-random steering on the same episodes")
     rows = [(f"{config} {algo} seed {seed}", Summary(**scores[(config, algo, seed)])) for config, algo, seed in jobs]
     print(table(rows + baselines, record("pixels").columns))
-    if "task.random_start=false" in overrides:  # episodes from the routes' starts: one row per route
+    if parse_overrides(list(overrides)).get("task.random_start", "").lower() == "false":  # one row per route
         print("\nwhere the episodes that did not complete ended, by route (its start, m); s along the route (m)")
         print("| run | route start (x, y) | episodes | completed | the others: how many, why, at s (m) |")
         print("|---|---|---|---|---|")

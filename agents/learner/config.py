@@ -269,6 +269,9 @@ class PixelTrainConfig(TrainConfig):
 _PIXEL_LEVERS = ("task.image_size=64", "task.frame_stack=2", "task.action_repeat=2", "dqn.network=cnn_seed003",
                  "dqn.target_update_interval=250")
 _JUNCTIONS = ("task.routes=0,1,2", "task.command=true", "task.curve_speed=true", "run.frames=80000")
+# the traffic stage after the empty streets: the guide, 10 cars, room for red-light waits, less exploration
+_TRAFFIC_STAGE = (*_JUNCTIONS, "task.max_steer=1.0", "task.guide_reward=1.0", "task.max_steps=2500",
+                  "dqn.eps_init=0.2", "run.frames=50000")
 
 
 def _levers_with(image: str, *changes: str) -> tuple[str, ...]:
@@ -294,11 +297,8 @@ PIXEL_CONFIGS: dict[str, tuple[str, ...]] = {
     "junctions64_empty_guide": _levers_with("masks", *_JUNCTIONS, "task.traffic=0", "task.max_steer=1.0",
                                             "task.guide_reward=1.0", "run.frames=100000"),
     "junctions64_traffic_from_empty": _levers_with(
-        "masks", *_JUNCTIONS, "task.max_steer=1.0", "task.guide_reward=1.0", "task.max_steps=2500",
-        "run.init_policy=policies/pixels_junctions64_empty_guide_dqn_seed0.pt", "dqn.eps_init=0.2", "run.frames=50000"),
-    "junctions64_traffic_after_empty": _levers_with(
-        "masks", *_JUNCTIONS, "task.max_steer=1.0", "task.guide_reward=1.0", "task.max_steps=2500",
-        "dqn.eps_init=0.2", "run.frames=50000"),  # run.init_policy from PIXEL_STAGES
+        "masks", *_TRAFFIC_STAGE, "run.init_policy=policies/pixels_junctions64_empty_guide_dqn_seed0.pt"),
+    "junctions64_traffic_after_empty": _levers_with("masks", *_TRAFFIC_STAGE),  # run.init_policy: PIXEL_STAGES
     "quick40": ("task.image=masks", "task.image_size=40", "task.action_repeat=4", "task.traffic=0",
                 "dqn.eps_decay_frames=2000", "dqn.target_update_interval=100", "run.init_random_frames=500",
                 "run.updates_per_batch=4", "run.eval_interval=2000", "run.frames=6000"),
