@@ -77,6 +77,7 @@ class World:
         touch = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, EGO_PREFIX + "collision_touch")
         self._touch = int(self.model.sensor_adr[touch]) if touch >= 0 else None
         self.route: Route = self.network.route(0)
+        self.route_index = 0  # the index of self.route in self.network
         self._progress = 0.0
         self.footprint = footprint(self.model, self.car.chassis_id)
         """The ego's (and every traffic car's) footprint corners in the car frame (m), (4, 2)."""
@@ -111,6 +112,7 @@ class World:
         """Put the ego on ``route`` (index) at arc length ``s`` (m) with ``speed`` (m/s);
         traffic, if any, respawns around it, deterministic in ``seed``."""
         self.route = self.network.route(route)
+        self.route_index = route
         if not (np.isfinite(s) and 0.0 <= s < self.route.length):
             raise ValueError(f"s must be in [0, {self.route.length:.1f}) m on route {route}, got {s}")
         mujoco.mj_resetData(self.model, self.data)

@@ -1,14 +1,16 @@
 """Seed 002's density sweep for DQN and Double DQN over several training seeds.
 
 For each algorithm and seed this trains a highway policy with the project's own
-command (``mjdrive train highway --algo A --seed S``, Table 3's defaults;
-skipped when the run directory already holds a finished run), then evaluates
-it greedily at 20, 40, 60 and 80 vehicles (``mjdrive eval highway``'s sweep:
-the same episodes for every policy) and prints, per density, the first 20
-episodes (seed 002's protocol) and all of them, as mean ± spread over seeds
-beside the paper's Tables 4-7, and the training time of each run. Rerun with:
+command (``mjdrive train highway --algo A --seed S`` with a named configuration's
+overrides, ``HIGHWAY_CONFIGS``: ``table3`` is Table 3's defaults; skipped when the
+run directory already holds a finished run), then evaluates it greedily at 20, 40,
+60 and 80 vehicles (``mjdrive eval highway``'s sweep: the same episodes for every
+policy) and prints, per density, the first 20 episodes (seed 002's protocol) and
+all of them, as mean ± sample standard deviation over seeds beside the paper's
+Tables 4-7, and the training time of each run. Rerun with:
 
-    python scripts/highway_density.py [--seeds 0 1 2] [--episodes 100] [--jobs 2]
+    python scripts/highway_density.py [--configs table3 table3_nstep3] [--algos ddqn] [--seeds 0 1 2]
+                                      [--episodes 100] [--eval-seed 2024] [--jobs 2]
 
 Training and evaluation run in ``--jobs`` processes at once (one core each).
 """
@@ -28,6 +30,7 @@ from agents.evaluation.highway import PAPER, density_sweep
 from agents.evaluation.report import plot_collision_rate, plot_density
 from agents.evaluation.workers import process_pool
 from agents.learner.checkpoints import load_state
+from agents.learner.config import HIGHWAY_CONFIGS
 from agents.learner.experiments import train_run
 from agents.learner.policies import Policy
 from agents.registry import record
@@ -37,22 +40,25 @@ RUNS = Path("runs")
 DENSITIES = (20, 40, 60, 80)
 
 
-def run_dir(algo: str, seed: int) -> Path:
-    return RUNS / f"highway_{algo}_seed{seed}"
+def run_dir(config: str, algo: str, seed: int) -> Path:
+    """``runs/highway_ALGO_seedS`` for Table 3's defaults (as before the named configurations),
+    ``runs/highway_CONFIG_ALGO_seedS`` for the others."""
+    return RUNS / (f"highway_{algo}_seed{seed}" if config == "table3" else f"highway_{config}_{algo}_seed{seed}")
 
 
-def train(algo: str, seed: int) -> None:
-    train_run("highway", algo, seed, run_dir(algo, seed))
+def train(config: str, algo: str, seed: int) -> None:
+    train_run("highway", algo, seed, run_dir(config, algo, seed), list(HIGHWAY_CONFIGS[config]))
 
 
-def evaluate(algo: str, seed: int, episodes: int) -> dict:
+def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int) -> dict:
     """Per density: success, mean reward and duration of the first 20 episodes and of all;
     cached in the run directory."""
-    cache = run_dir(algo, seed) / f"density_{episodes}.json"
+    seed_part = "" if eval_seed == EVAL_SEED else f"_eval{eval_seed}"
+    cache = run_dir(config, algo, seed) / f"density_{episodes}{seed_part}.json"
     if cache.exists():
         return {int(k): v for k, v in json.loads(cache.read_text()).items()}
-    policy = Policy.load("highway", run_dir(algo, seed) / "policy.pt")
-    results = density_sweep(policy, DENSITIES, episodes, EVAL_SEED, progress=False)
+    policy = Policy.load("highway", run_dir(config, algo, seed) / "policy.pt")
+    results = density_sweep(policy, DENSITIES, episodes, eval_seed, progress=False)
     success = record("highway").success
     scores = {}
     for n, eps in results.items():
@@ -64,50 +70,71 @@ def evaluate(algo: str, seed: int, episodes: int) -> dict:
     return scores
 
 
+def mean_and_spread(values: np.ndarray, unit: str = "") -> str:
+    """``mean ± sample standard deviation`` over the seeds (0 for one seed)."""
+    spread = values.std(ddof=1) if len(values) > 1 else 0.0
+    return f"{values.mean():.1f} ± {spread:.1f}{unit}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--configs", nargs="+", choices=sorted(HIGHWAY_CONFIGS), default=["table3"])
+    parser.add_argument("--algos", nargs="+", choices=("dqn", "ddqn"), default=["dqn", "ddqn"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--eval-seed", type=int, default=EVAL_SEED,
+                        help=f"the seed the evaluation episodes are drawn from (default {EVAL_SEED})")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--plots", default="docs/images/results", help="folder for the PNG plots")
     args = parser.parse_args()
     RUNS.mkdir(exist_ok=True)
-    jobs = [(a, s) for s in args.seeds for a in ("ddqn", "dqn")]
+    jobs = [(c, a, s) for c in args.configs for s in args.seeds for a in args.algos]
     with ThreadPoolExecutor(args.jobs) as pool:  # each job is a training process
         list(pool.map(lambda job: train(*job), jobs))
     # Evaluations run in worker processes: in threads they would share one interpreter lock.
     with process_pool(args.jobs) as pool:
-        results = pool.map(evaluate, *zip(*jobs), [args.episodes] * len(jobs))
+        results = pool.map(evaluate, *zip(*jobs), [args.episodes] * len(jobs), [args.eval_seed] * len(jobs))
         scores = dict(zip(jobs, results))
-    print("| algorithm | vehicles | episodes | success | mean reward | mean duration (s) | paper |")
-    print("|---|---|---|---|---|---|---|")
-    for algo in ("dqn", "ddqn"):
-        for n in DENSITIES:
-            for label in ("20", "all"):
-                cells = []
-                for key, scale, unit in (("success", 100, " %"), ("reward", 1, ""), ("duration", 1, "")):
-                    values = np.array([scores[(algo, s)][n][label][key] for s in args.seeds]) * scale
-                    cells.append(f"{values.mean():.1f} ± {values.std():.1f}{unit}")
-                paper = PAPER[n]
-                runs = 20 if label == "20" else args.episodes
-                print(f"| {algo} | {n} | {runs} x {len(args.seeds)} seeds | " + " | ".join(cells)
-                      + f" | {100 * paper[2]:.1f} % / {paper[0]:.2f} / {paper[1]:.2f} s |", flush=True)
+    print(f"{args.episodes} episodes per density from seed {args.eval_seed}, the same for every policy; "
+          f"mean ± sample standard deviation over {len(args.seeds)} seeds")
+    print("| configuration | algorithm | vehicles | episodes | success | mean reward | mean duration (s) | paper |")
+    print("|---|---|---|---|---|---|---|---|")
+    for config in args.configs:
+        for algo in args.algos:
+            for n in DENSITIES:
+                for label in ("20", "all"):
+                    cells = [mean_and_spread(np.array([scores[(config, algo, s)][n][label][key]
+                                                       for s in args.seeds]) * scale, unit)
+                             for key, scale, unit in (("success", 100, " %"), ("reward", 1, ""), ("duration", 1, ""))]
+                    paper = PAPER[n]
+                    runs = 20 if label == "20" else args.episodes
+                    print(f"| {config} | {algo} | {n} | {runs} x {len(args.seeds)} seeds | " + " | ".join(cells)
+                          + f" | {100 * paper[2]:.1f} % / {paper[0]:.2f} / {paper[1]:.2f} s |", flush=True)
+    print("\nper run: success over all episodes at 20 / 40 / 60 / 80 vehicles")
+    for job in jobs:
+        print(f"| {' '.join(map(str, job))} | " + " / ".join(
+            f"{100 * scores[job][n]['all']['success']:.0f} %" for n in DENSITIES) + " |")
     plots = Path(args.plots)
-    mean_success = {f"{algo} (mean of {len(args.seeds)} seeds)": {
-        n: float(np.mean([scores[(algo, s)][n]["all"]["success"] for s in args.seeds])) for n in DENSITIES}
-        for algo in ("dqn", "ddqn")}
-    plot_density(plots / "highway_density.png", mean_success, {n: PAPER[n][2] for n in DENSITIES},
-                 f"seed 002's sweep: {args.episodes} episodes per density and seed")
-    plot_collision_rate(plots / "highway_training.png", {f"{a} seed {s}": run_dir(a, s) / "train.csv" for a, s in jobs},
+    # named by the configurations and algorithms asked for, where they are not the first sweep's
+    asked = "_".join(args.configs) + ("" if sorted(args.algos) == ["ddqn", "dqn"] else "_" + "_".join(args.algos))
+    suffix = ("" if asked == "table3" else f"_{asked}") + (
+        "" if args.eval_seed == EVAL_SEED else f"_eval{args.eval_seed}")
+    mean_success = {f"{config} {algo} (mean of {len(args.seeds)} seeds)": {
+        n: float(np.mean([scores[(config, algo, s)][n]["all"]["success"] for s in args.seeds])) for n in DENSITIES}
+        for config in args.configs for algo in args.algos}
+    plot_density(plots / f"highway_density{suffix}.png", mean_success, {n: PAPER[n][2] for n in DENSITIES},
+                 f"seed 002's sweep: {args.episodes} episodes per density and seed (seed {args.eval_seed})")
+    training = plots / f"highway_training{'' if asked == 'table3' else '_' + asked}.png"
+    plot_collision_rate(training, {" ".join(map(str, job)): run_dir(*job) / "train.csv" for job in jobs},
                         "highway: collision rate over training")
-    print(f"\nplots        {plots / 'highway_density.png'}, {plots / 'highway_training.png'}")
+    print(f"\nplots        {plots / f'highway_density{suffix}.png'}, {training}")
     print()
     print("| run | command | frames | training time (s) |")
     print("|---|---|---|---|")
-    for algo, seed in jobs:
-        command = json.loads((run_dir(algo, seed) / "config.json").read_text())["command"]
-        counters = load_state(run_dir(algo, seed) / "state.pt")["counters"]
-        print(f"| {algo} seed {seed} | `{command}` | {counters['frames']} | {counters['seconds']:.0f} |")
+    for job in jobs:
+        command = json.loads((run_dir(*job) / "config.json").read_text())["command"]
+        counters = load_state(run_dir(*job) / "state.pt")["counters"]
+        print(f"| {' '.join(map(str, job))} | `{command}` | {counters['frames']} | {counters['seconds']:.0f} |")
 
 
 if __name__ == "__main__":

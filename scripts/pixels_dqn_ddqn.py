@@ -129,19 +129,21 @@ def evaluation_file(kind: str, config: str, algo: str, seed: int, episodes: int,
 
 
 def endings(episodes: list) -> list[dict]:
-    """Where each episode started and ended (m, world frame; s along its route), why it ended and
-    its length (decisions): to find where on the routes the failures happen."""
-    return [{"start_x": e.trace["x"][0], "start_y": e.trace["y"][0], "end_x": e.trace["x"][-1],
-             "end_y": e.trace["y"][-1], "end_s": e.trace["s"][-1], "reason": e.reason_name, "length": e.length}
+    """Which route each episode drove, where it started and ended (m, world frame; s along its
+    route), why it ended and its length (decisions): to find where on the routes the failures happen."""
+    return [{"route": int(e.trace["route"][0]), "start_x": e.trace["x"][0], "start_y": e.trace["y"][0],
+             "end_x": e.trace["x"][-1], "end_y": e.trace["y"][-1], "end_s": e.trace["s"][-1],
+             "reason": e.reason_name, "length": e.length}
             for e in episodes]
 
 
 def ending_rows(run: str, ended: list[dict], bin_m: float = 10.0) -> list[str]:
-    """Table rows of ``ended`` (see :func:`endings`), one per route start: how many completed, and
-    how many of the others ended where along the route (s to the nearest ``bin_m``), and why."""
-    routes: dict[tuple[float, float], list[dict]] = {}
+    """Table rows of ``ended`` (see :func:`endings`), one per route: how many completed, and how many
+    of the others ended where along the route (s to the nearest ``bin_m``), and why. Endings kept
+    before the route index was (2026-12-21) name the route by its start point (x, y) instead."""
+    routes: dict[object, list[dict]] = {}
     for e in ended:
-        routes.setdefault((round(e["start_x"]), round(e["start_y"])), []).append(e)
+        routes.setdefault(e["route"] if "route" in e else (round(e["start_x"]), round(e["start_y"])), []).append(e)
     rows = []
     for start, episodes in sorted(routes.items()):
         failed = Counter((round(e["end_s"] / bin_m) * bin_m, e["reason"]) for e in episodes
@@ -209,8 +211,9 @@ def main() -> None:
     rows = [(f"{config} {algo} seed {seed}", Summary(**scores[(config, algo, seed)])) for config, algo, seed in jobs]
     print(table(rows + baselines, record("pixels").columns))
     if parse_overrides(list(overrides)).get("task.random_start", "").lower() == "false":  # one row per route
-        print("\nwhere the episodes that did not complete ended, by route (its start, m); s along the route (m)")
-        print("| run | route start (x, y) | episodes | completed | the others: how many, why, at s (m) |")
+        print("\nwhere the episodes that did not complete ended, by route (or its start (x, y), m); s along the "
+              "route (m)")
+        print("| run | route | episodes | completed | the others: how many, why, at s (m) |")
         print("|---|---|---|---|---|")
         for job in jobs:
             places = evaluation_file("endings", *job, args.episodes, args.eval_seed, args.policy, overrides)

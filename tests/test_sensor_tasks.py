@@ -78,6 +78,18 @@ def test_a_right_bin_turns_the_car_right_and_the_pid_holds_30_kmh(pixel_task):
     assert turned < -0.2  # CARLA: positive steer turns right, yaw falls
 
 
+def test_the_info_names_the_route_each_episode_drives(pixel_task):
+    drawn = set()
+    for seed in range(6):  # each episode's route drawn from the config's straight routes
+        pixel_task.reset(seed)
+        x, y, _ = pixel_task.world.car.pose(pixel_task.world.data)
+        route = int(pixel_task.step(6).info["route"])
+        start_x, start_y, _ = pixel_task.world.network.route(route).start_pose(0.0)
+        assert np.hypot(x - start_x, y - start_y) < 0.5  # the episode began at that route's start
+        drawn.add(route)
+    assert len(drawn) > 1 and drawn <= set(STRAIGHT_ROUTES)
+
+
 def test_pixel_reward_pays_for_the_lane_centre_and_ends_on_departure(pixel_task):
     cfg = pixel_task.config
     pixel_task.reset(0, route=STRAIGHT_ROUTES[0])

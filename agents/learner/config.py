@@ -265,7 +265,7 @@ class PixelTrainConfig(TrainConfig):
 # ones bring the 10 cars and the traffic lights back for a policy that learned the empty streets, with
 # less exploration and room to wait at red lights. quick40 learns lane keeping on empty streets in about
 # a minute (masks at 40 x 40, 5 Hz, a faster epsilon decay and target sync, one gradient step per two
-# decisions): the test suite's pixel learning check; quick40_nstep3 is quick40 with 3-step returns.
+# decisions): the test suite's pixel learning check; the _nstep3 ones learn from 3-step returns.
 _PIXEL_LEVERS = ("task.image_size=64", "task.frame_stack=2", "task.action_repeat=2", "dqn.network=cnn_seed003",
                  "dqn.target_update_interval=250")
 _JUNCTIONS = ("task.routes=0,1,2", "task.command=true", "task.curve_speed=true", "run.frames=80000")
@@ -304,11 +304,25 @@ PIXEL_CONFIGS: dict[str, tuple[str, ...]] = {
                 "run.updates_per_batch=4", "run.eval_interval=2000", "run.frames=6000"),
 }
 PIXEL_CONFIGS["quick40_nstep3"] = (*PIXEL_CONFIGS["quick40"], "dqn.n_steps=3")  # the n-step lever, alone
+PIXEL_CONFIGS["junctions64_traffic_from_empty_nstep3"] = (*PIXEL_CONFIGS["junctions64_traffic_from_empty"],
+                                                        "dqn.n_steps=3")  # the n-step lever on target 2
+PIXEL_CONFIGS["junctions64_traffic_from_empty_lr3e4"] = (*PIXEL_CONFIGS["junctions64_traffic_from_empty"],
+                                                       "dqn.lr=3e-4")  # a slower fine-tune (seed 003: 1e-3)
 
 # Curriculum stages: a configuration here starts from the best policy (best.pt) of the same algorithm
 # and seed's run of the configuration it names (scripts/pixels_dqn_ddqn.py trains that stage first).
 # junctions64_traffic_from_empty is the same stage, every seed from one shipped Deep Q-Network file.
 PIXEL_STAGES: dict[str, str] = {"junctions64_traffic_after_empty": "junctions64_empty_guide"}
+
+
+# Named highway configurations (`mjdrive train highway` overrides; scripts/highway_density.py's rows):
+# table3 is HighwayTrainConfig as it stands (seed 002's Table 3); table3_nstep3 learns from 3-step
+# returns, issue #15's n-step lever (the crashes at low density are rear-ends the policy saw coming
+# for 3-4 decisions, longer than one-step targets carry a crash's cost back quickly).
+HIGHWAY_CONFIGS: dict[str, tuple[str, ...]] = {
+    "table3": (),
+    "table3_nstep3": ("dqn.n_steps=3",),
+}
 
 
 @dataclass(frozen=True)

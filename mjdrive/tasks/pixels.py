@@ -208,7 +208,7 @@ class PixelTask(TaskBase):
     name = "pixels"
     observation_key = OBSERVATION_KEY
     policy_keys = (OBSERVATION_KEY, SPEED_KEY)  # the image, then the speed
-    info_keys = ("reason", "speed", "d", "phi", "s", "x", "y", "steer", "guide_steer")
+    info_keys = ("reason", "route", "speed", "d", "phi", "s", "x", "y", "steer", "guide_steer")
 
     def __init__(self, config: PixelConfig | None = None):
         self.config = cfg = config or PixelConfig()
@@ -325,9 +325,9 @@ class PixelTask(TaskBase):
     def info(self) -> dict[str, float]:
         world, state = self.world, self._state
         x, y, _ = world.car.pose(world.data)
-        return {"speed": world.car.speed(world.data), "d": float(state.d[0]), "phi": float(state.phi[0]),
-                "s": float(state.s[0]), "x": float(x), "y": float(y), "steer": self._steer,
-                "guide_steer": self._guide_steer}
+        return {"route": float(world.route_index), "speed": world.car.speed(world.data), "d": float(state.d[0]),
+                "phi": float(state.phi[0]), "s": float(state.s[0]), "x": float(x), "y": float(y),
+                "steer": self._steer, "guide_steer": self._guide_steer}
 
     def guide_steer(self) -> float:
         """The pure-pursuit guide's CARLA steer now along the route, clipped to +-max_steer."""
