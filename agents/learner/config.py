@@ -317,8 +317,8 @@ PIXEL_STAGES: dict[str, str] = {"junctions64_traffic_after_empty": "junctions64_
 
 # Named highway configurations (`mjdrive train highway` overrides; scripts/highway_density.py's rows):
 # table3 is HighwayTrainConfig as it stands (seed 002's Table 3); table3_nstep3 learns from 3-step
-# returns, issue #15's n-step lever (the crashes at low density are rear-ends the policy saw coming
-# for 3-4 decisions, longer than one-step targets carry a crash's cost back quickly).
+# returns, issue #15's n-step lever (the crash looked at, at 20 vehicles, was a rear-end closing for
+# 4 decisions: a cost that one-step targets carry back one decision per update).
 HIGHWAY_CONFIGS: dict[str, tuple[str, ...]] = {
     "table3": (),
     "table3_nstep3": ("dqn.n_steps=3",),
