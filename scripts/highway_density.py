@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.evaluation.episodes import EVAL_SEED, summarise
+from agents.evaluation.episodes import EVAL_SEED, eval_seed_suffix, summarise
 from agents.evaluation.highway import PAPER, density_sweep
-from agents.evaluation.report import plot_collision_rate, plot_density
+from agents.evaluation.report import plot_collision_rate, plot_density, runs_name
 from agents.evaluation.workers import process_pool
 from agents.learner.checkpoints import load_state
 from agents.learner.config import HIGHWAY_CONFIGS
@@ -53,8 +53,7 @@ def train(config: str, algo: str, seed: int) -> None:
 def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int) -> dict:
     """Per density: success, mean reward and duration of the first 20 episodes and of all;
     cached in the run directory."""
-    seed_part = "" if eval_seed == EVAL_SEED else f"_eval{eval_seed}"
-    cache = run_dir(config, algo, seed) / f"density_{episodes}{seed_part}.json"
+    cache = run_dir(config, algo, seed) / f"density_{episodes}{eval_seed_suffix(eval_seed)}.json"
     if cache.exists():
         return {int(k): v for k, v in json.loads(cache.read_text()).items()}
     policy = Policy.load("highway", run_dir(config, algo, seed) / "policy.pt")
@@ -115,10 +114,8 @@ def main() -> None:
         print(f"| {' '.join(map(str, job))} | " + " / ".join(
             f"{100 * scores[job][n]['all']['success']:.0f} %" for n in DENSITIES) + " |")
     plots = Path(args.plots)
-    # named by the configurations and algorithms asked for, where they are not the first sweep's
-    asked = "_".join(args.configs) + ("" if sorted(args.algos) == ["ddqn", "dqn"] else "_" + "_".join(args.algos))
-    suffix = ("" if asked == "table3" else f"_{asked}") + (
-        "" if args.eval_seed == EVAL_SEED else f"_eval{args.eval_seed}")
+    asked = runs_name(args.configs, args.algos)  # the first sweep's figures keep their names
+    suffix = ("" if asked == "table3" else f"_{asked}") + eval_seed_suffix(args.eval_seed)
     mean_success = {f"{config} {algo} (mean of {len(args.seeds)} seeds)": {
         n: float(np.mean([scores[(config, algo, s)][n]["all"]["success"] for s in args.seeds])) for n in DENSITIES}
         for config in args.configs for algo in args.algos}

@@ -41,11 +41,12 @@ from agents.evaluation.episodes import (
     EVAL_SEED,
     Summary,
     episode_seeds,
+    eval_seed_suffix,
     run_episodes,
     summarise,
 )
 from agents.evaluation.latency import pixel_latency
-from agents.evaluation.report import plot_collision_rate, plot_seed_spread, table
+from agents.evaluation.report import plot_collision_rate, plot_seed_spread, runs_name, table
 from agents.evaluation.workers import process_pool
 from agents.learner.checkpoints import load_policy_file
 from agents.learner.config import PIXEL_CONFIGS, PIXEL_STAGES
@@ -122,9 +123,8 @@ def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int, w
 def evaluation_file(kind: str, config: str, algo: str, seed: int, episodes: int, eval_seed: int, which: str,
                     task_overrides: tuple[str, ...]) -> Path:
     """The run directory's file of one evaluation's ``kind`` ("summary" or "endings")."""
-    seed_part = "" if eval_seed == EVAL_SEED else f"_eval{eval_seed}"
     task_part = "".join(f"_{pair.removeprefix('task.')}" for pair in sorted(task_overrides))
-    return run_dir(config, algo, seed) / (f"{kind}{'' if which == 'last' else '_best'}_{episodes}{seed_part}"
+    return run_dir(config, algo, seed) / (f"{kind}{'' if which == 'last' else '_best'}_{episodes}{eval_seed_suffix(eval_seed)}"
                                           f"{task_part}.json")
 
 
@@ -231,8 +231,7 @@ def main() -> None:
     print(f"\ngreedy inference per frame ({' '.join(map(str, first))}), one thread: {latency.total_ms:.2f} ms "
           f"(camera image {latency.render_ms:.2f} ms, network {latency.network_ms:.2f} ms; seed 003's budget 50 ms)")
     plots = Path(args.plots)
-    # named by the configurations, and by the algorithm where only one was asked for
-    asked = "_".join(args.configs) + ("" if sorted(args.algos) == ["ddqn", "dqn"] else "_" + "_".join(args.algos))
+    asked = runs_name(args.configs, args.algos)
     name = "pixels_training.png" if asked == "seed003" else f"pixels_training_{asked}.png"
     plot_collision_rate(plots / name, {" ".join(map(str, job)): run_dir(*job) / "train.csv" for job in jobs},
                         "pixels: collision rate over training (last 20 episodes)")

@@ -25,6 +25,11 @@ from mjdrive.tasks.base import COLLISION, LEFT_MAP, OFF_ROAD, REASONS, STOPPED
 EVAL_SEED = 2024  # evaluation episodes' default seed: training draws from its run seed and seed + 1_000_003
 
 
+def eval_seed_suffix(eval_seed: int) -> str:
+    """A file name's mark of episodes drawn from ``eval_seed``: nothing for the default seed, else ``_evalS``."""
+    return "" if eval_seed == EVAL_SEED else f"_eval{eval_seed}"
+
+
 def episode_seeds(seed: int, count: int) -> list[int]:
     """The seeds of ``count`` evaluation episodes drawn from ``seed``: episode k's seed is the k-th
     draw of ``numpy.random.default_rng(seed)``, the stream a seeded :class:`~mjdrive.envs.TaskEnv`

@@ -89,6 +89,12 @@ def table(rows: list[tuple[str, Summary]], columns: tuple[str, ...], first: str 
     return "\n".join(lines)
 
 
+def runs_name(configs: list[str], algos: list[str]) -> str:
+    """A figure's name for the runs of ``configs`` x ``algos``: the configurations, and the algorithms
+    where not both DQN and Double DQN were asked for (``"masks64"``, ``"masks64_ddqn"``)."""
+    return "_".join(configs) + ("" if sorted(algos) == ["ddqn", "dqn"] else "_" + "_".join(algos))
+
+
 def plot_trajectory(path: Path, route, episodes: list[Episode], title: str) -> None:
     """Actual (x, y) of each run against the route's centre line (seed 000 Figs. 7-9)."""
     plt, fig = _figure(5.5, 5.5)
