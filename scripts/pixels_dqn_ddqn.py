@@ -124,8 +124,8 @@ def evaluation_file(kind: str, config: str, algo: str, seed: int, episodes: int,
                     task_overrides: tuple[str, ...]) -> Path:
     """The run directory's file of one evaluation's ``kind`` ("summary" or "endings")."""
     task_part = "".join(f"_{pair.removeprefix('task.')}" for pair in sorted(task_overrides))
-    return run_dir(config, algo, seed) / (f"{kind}{'' if which == 'last' else '_best'}_{episodes}{eval_seed_suffix(eval_seed)}"
-                                          f"{task_part}.json")
+    which_part = "" if which == "last" else "_best"
+    return run_dir(config, algo, seed) / f"{kind}{which_part}_{episodes}{eval_seed_suffix(eval_seed)}{task_part}.json"
 
 
 def endings(episodes: list) -> list[dict]:
