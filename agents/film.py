@@ -189,8 +189,9 @@ def rays_overlay(td, task, side: int):
     """The heading change and the Q-values, beside a sketch of the beams and the bearing."""
     action = int(td.get("action")[0])
     observation = td.get("rays_observation")[0].numpy()
-    panel = rays_panel(observation[:3], task.rig.config.ray_angles, task.config.ray_range,
-                       float(observation[3]), float(observation[4]), side)
+    beams = len(task.rig.config.ray_angles)
+    panel = rays_panel(observation[:beams], task.rig.config.ray_angles, task.config.ray_range,
+                       float(observation[beams]), float(observation[beams + 1]), side)
     return "\n".join([_head(task), f"action: {RAY_ACTIONS[action]}", _q_values(td)]), panel
 
 

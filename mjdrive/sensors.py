@@ -30,7 +30,7 @@ class SensorConfig:
     camera_height: int = 128         # pixels
     camera_fovy: float = np.pi / 2   # rad, vertical field of view
     # Seed 001's three proximity sensors: straight ahead and 30 degrees either side.
-    ray_angles: tuple[float, float, float] = (0.0, np.pi / 6, -np.pi / 6)  # rad, + = left
+    ray_angles: tuple[float, ...] = (0.0, np.pi / 6, -np.pi / 6)  # rad, + = left, one per beam
     ray_height: float = 0.5          # m above the ground at the front bumper
     ray_range: float = 50.0          # m; a beam that hits nothing reads this
     # Optional second ray per beam at this height (m; 0 = none), the beam reading the nearer
@@ -82,7 +82,7 @@ class SensorReading:
     camera: CameraFrame | None
     collision: Collision
     lane_invasion: LaneInvasion
-    rays: np.ndarray          # (3,) m, ranges of the three beams
+    rays: np.ndarray          # (beams,) m, the range of each of ray_angles
     speed: float              # m/s, signed forward speed
     acceleration: np.ndarray  # (2,) m/s^2, forward and leftward
     yaw_rate: float           # rad/s, + = turning left

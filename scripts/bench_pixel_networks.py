@@ -2,14 +2,17 @@
 frame, on one CPU thread and on each other device asked for, measured in the same run.
 
 Each row is a network over one camera input: seed 003's (128 x 128 grayscale) and the
-smaller ones the pixel task offers (``task.image_size``, ``task.image``, ``task.frame_stack``).
+smaller ones the pixel task offers (``task.image_size``, ``task.image``, ``task.frame_stack``),
+with its convolutions in PyTorch's default NCHW memory layout or channels-last (NHWC), which
+the trainer's networks use, and learning in float32 or in bfloat16 mixed precision
+(``dqn.precision``; fast only on CPUs with bfloat16 instructions, which the output says).
 A gradient step is what the trainer does per update: the online network on a batch of 32
 frames, the target network on the next frames, backward, Adam. Latency is one greedy forward
-pass on one frame. The ratio is against seed 003's network at its own input on the CPU in
-the same run. On a GPU machine, ``--devices cpu cuda`` gives the learner's speed-up from
+pass on one frame. The ratio is against seed 003's network at its own input, NCHW, on the
+CPU in the same run. On a GPU machine, ``--devices cpu cuda`` gives the learner's speed-up from
 ``--device cuda``. Rerun with:
 
-    python scripts/bench_pixel_networks.py [--steps 30] [--frames 200] [--devices cpu cuda]
+    python scripts/bench_pixel_networks.py [--steps 30] [--frames 200] [--repeats 3] [--devices cpu cuda]
 """
 
 from __future__ import annotations
@@ -31,14 +34,30 @@ def _synchronise(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
-# (network, camera input as PixelConfig fields): seed 003's row first, the ratios' base.
+# (network, memory layout of its convolutions, their precision while learning, camera input as
+# PixelConfig fields): seed 003's network at its input, NCHW, float32 first, the ratios' base (the
+# trainer's networks before issue 15); the networks train channels-last (NHWC) since, and in
+# bfloat16 mixed precision with dqn.precision=bfloat16.
 ROWS = (
-    ("cnn_seed003", {}),
-    ("cnn", {}),
-    ("cnn_seed003", {"image_size": 64}),
-    ("cnn_seed003", {"image_size": 64, "image": "masks", "frame_stack": 2}),
-    ("cnn_seed003", {"image_size": 64, "image": "masks_depth", "frame_stack": 2}),
+    ("cnn_seed003", "NCHW", "float32", {}),
+    ("cnn_seed003", "NHWC", "float32", {}),
+    ("cnn_seed003", "NHWC", "bfloat16", {}),
+    ("cnn", "NCHW", "float32", {}),
+    ("cnn", "NHWC", "float32", {}),
+    ("cnn", "NHWC", "bfloat16", {}),
+    ("cnn_seed003", "NHWC", "float32", {"image_size": 64}),
+    ("cnn_seed003", "NHWC", "float32", {"image_size": 64, "image": "masks", "frame_stack": 2}),
+    ("cnn_seed003", "NHWC", "bfloat16", {"image_size": 64, "image": "masks", "frame_stack": 2}),
+    ("cnn_seed003", "NHWC", "float32", {"image_size": 64, "image": "masks_depth", "frame_stack": 2}),
 )
+
+
+def cpu_bfloat16() -> str:
+    """Whether oneDNN finds bfloat16 instructions on this CPU (without them bfloat16 is emulated, slowly)."""
+    try:
+        return "yes" if torch.ops.mkldnn._is_mkldnn_bf16_supported() else "no"
+    except (AttributeError, RuntimeError):  # a private check that a later PyTorch may drop
+        return "unknown"
 
 
 def gradient_steps_per_second(network: torch.nn.Module, image_shape: tuple[int, ...], steps: int,
@@ -80,32 +99,42 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--frames", type=int, default=200)
+    parser.add_argument("--repeats", type=int, default=3, help="measurements of each case, in turn")
     parser.add_argument("--devices", nargs="+", default=["cpu"], help="torch devices (default cpu)")
     args = parser.parse_args()
     if "cpu" not in args.devices:
         parser.error("--devices must include cpu: the ratios are against it")
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    rows = {}
+    cases = {}
     for device_name in args.devices:
         device = torch.device(device_name)
-        for name, camera in ROWS:
+        for name, layout, precision, camera in ROWS:
             specs = PixelTask.policy_specs(PixelConfig(**camera))
             shape = tuple(specs[OBSERVATION_KEY].shape)
-            network = build_q_network(name, [specs[OBSERVATION_KEY], specs[SPEED_KEY]], 13, (256, 32)).to(device)
+            network = build_q_network(name, [specs[OBSERVATION_KEY], specs[SPEED_KEY]], 13, (256, 32),
+                                      channels_last=layout == "NHWC", precision=precision).to(device)
             label = ", ".join(f"{k}={v}" for k, v in camera.items()) or "seed 003: gray, 128"
-            rows[(name, label, device_name)] = (shape, sum(p.numel() for p in network.parameters()),
-                                                gradient_steps_per_second(network, shape, args.steps, device),
-                                                latency_ms(network, shape, args.frames, device))
-    base = rows[next(iter(rows))][2]
-    print("| network | camera input | image (C, H, W) | device | parameters | gradient steps / s (batch 32) "
-          "| ratio | greedy latency per frame (ms) |")
-    print("|---|---|---|---|---|---|---|---|")
-    for (name, label, device_name), (shape, parameters, rate, latency) in rows.items():
-        print(f"| `{name}` | {label} | {shape} | {device_name} | {parameters / 1e6:.2f}M | {rate:.1f} "
-              f"| {rate / base:.2f} | {latency:.2f} |")
+            cases[(name, layout, precision, label, device_name)] = (network, shape, device)
+    # Each case is measured --repeats times in turn, so that a machine whose speed drifts
+    # slows every case alike; the row gives the median over the repeats.
+    rates = {key: [] for key in cases}
+    for _ in range(args.repeats):
+        for key, (network, shape, device) in cases.items():
+            rates[key].append(gradient_steps_per_second(network, shape, args.steps, device))
+    base = float(np.median(rates[next(iter(cases))]))
+    print(f"CPU bfloat16 instructions: {cpu_bfloat16()}")
+    print("| network | layout | precision | camera input | image (C, H, W) | device | parameters "
+          "| gradient steps / s (batch 32) | ratio (lowest-highest repeat) | greedy latency per frame (ms) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for key, (network, shape, device) in cases.items():
+        name, layout, precision, label, device_name = key
+        rate, parameters = float(np.median(rates[key])), sum(p.numel() for p in network.parameters())
+        print(f"| `{name}` | {layout} | {precision} | {label} | {shape} | {device_name} | {parameters / 1e6:.2f}M "
+              f"| {rate:.1f} | {rate / base:.2f} ({min(rates[key]) / base:.2f}-{max(rates[key]) / base:.2f}) "
+              f"| {latency_ms(network, shape, args.frames, device):.2f} |")
     print(f"Rerun: python scripts/bench_pixel_networks.py --steps {args.steps} --frames {args.frames} "
-          f"--devices {' '.join(args.devices)}")
+          f"--repeats {args.repeats} --devices {' '.join(args.devices)}")
 
 
 if __name__ == "__main__":

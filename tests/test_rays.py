@@ -5,6 +5,7 @@ The town's junctions sit at (i, j) x 70 m; street lanes run 1.75 m right of the 
 
 from dataclasses import replace
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -190,3 +191,32 @@ def test_an_evaluation_runs_from_the_far_corner_on_request_and_refuses_to_change
         load_policy(record, argparse.Namespace(random=False, checkpoint=None, task_overrides=["task.guidance=route"]))
     with pytest.raises(ValueError, match="task.KEY=VALUE"):
         load_policy(record, argparse.Namespace(random=False, checkpoint=None, task_overrides=["dqn.lr=1"]))
+
+
+def test_more_beams_see_a_cone_beside_the_path_that_seed_001s_three_pass():
+    five = (0.0, np.radians(15.0), np.radians(-15.0), np.radians(30.0), np.radians(-30.0))
+    task = make_task("rays", RayConfig(parked_cars=0, cones=1, ray_angles=five))
+    try:
+        task.reset(0)
+        names = task.observation_specs[OBSERVATION_KEY].names
+        assert names == ("ray_+0deg", "ray_+15deg", "ray_-15deg", "ray_+30deg", "ray_-30deg", "bearing", "distance")
+        world = task.world
+        place(task, 100.0, -1.75, 0.0)  # heading east along the south street's lane
+        world.set_cone_positions(np.zeros((1, 2)), active=np.array([False]))
+        mujoco.mj_forward(world.model, world.data)
+        clear = task.observe()[OBSERVATION_KEY][:5]
+        bumper = 100.0 + world.ego_front
+        along = 6.0  # m along the +15 degree beam: 1.55 m left of the car's centre line, 5.8 m ahead
+        world.set_cone_positions(np.array([[bumper + along * np.cos(five[1]), -1.75 + along * np.sin(five[1])]]))
+        mujoco.mj_forward(world.model, world.data)
+        seen = task.observe()[OBSERVATION_KEY][:5]
+        assert 5.0 < seen[1] < along + 0.05 < clear[1]  # the cone's near side, on the 15 degree beam
+        assert np.allclose(seen[[0, 2, 3, 4]], clear[[0, 2, 3, 4]])  # seed 001's three (0, +-30) pass it
+    finally:
+        task.close()
+
+
+@pytest.mark.parametrize("angles", [(), (0.0, 2.0), (0.1, 0.1)])
+def test_beam_angles_outside_the_range_or_repeated_are_refused_naming_the_field(angles):
+    with pytest.raises(ValueError, match="RayConfig.ray_angles"):
+        RayConfig(ray_angles=angles).validate()

@@ -56,6 +56,49 @@ def test_the_pixel_networks_have_seed_003s_layers(network, parameters):
     assert q.eval()(frames()[PIXELS], frames()[SPEED_KEY]).shape == (8, 13)
 
 
+@pytest.mark.parametrize("network", ["cnn", "cnn_seed003"])
+def test_channels_last_convolutions_compute_the_same_q_values_and_gradients(network):
+    specs = PixelTask.policy_specs(PixelConfig(image="masks", image_size=64, frame_stack=2))
+    inputs = [specs[PIXELS], specs[SPEED_KEY]]
+    torch.manual_seed(0)
+    nhwc = build_q_network(network, inputs, 13, (256, 32))
+    nchw = build_q_network(network, inputs, 13, (256, 32), channels_last=False)
+    nchw.load_state_dict(nhwc.state_dict())
+    assert next(m for m in nhwc.modules() if isinstance(m, torch.nn.Conv2d)).weight.is_contiguous(
+        memory_format=torch.channels_last)
+    images = torch.randint(0, 256, (8, *specs[PIXELS].shape), dtype=torch.uint8)
+    speeds = torch.linspace(0.0, 10.0, 8).reshape(8, 1)
+    values = [q.train()(images, speeds) for q in (nhwc, nchw)]
+    assert torch.allclose(values[0], values[1], atol=1e-5) and values[0].abs().max() > 1e-3
+    for q, v in zip((nhwc, nchw), values):
+        v.max(dim=-1).values.sum().backward()
+    first = [next(m for m in q.modules() if isinstance(m, torch.nn.Conv2d)).weight.grad for q in (nhwc, nchw)]
+    assert torch.allclose(first[0], first[1], atol=1e-4) and first[0].abs().max() > 1e-4
+
+
+def test_bfloat16_learning_keeps_float32_weights_and_q_values_and_acts_in_float32():
+    specs = PixelTask.policy_specs(PixelConfig(image="masks", image_size=64, frame_stack=2))
+    inputs = [specs[PIXELS], specs[SPEED_KEY]]
+    torch.manual_seed(0)
+    mixed = build_q_network("cnn_seed003", inputs, 13, (256, 32), precision="bfloat16")
+    plain = build_q_network("cnn_seed003", inputs, 13, (256, 32))
+    plain.load_state_dict(mixed.state_dict())
+    images = torch.randint(0, 256, (16, *specs[PIXELS].shape), dtype=torch.uint8)
+    speeds = torch.linspace(0.0, 10.0, 16).reshape(16, 1)
+    learning = mixed.train()(images, speeds)
+    reference = plain.train()(images, speeds)
+    assert learning.dtype == torch.float32 and all(p.dtype == torch.float32 for p in mixed.parameters())
+    error = (learning - reference).abs().max() / reference.abs().max()
+    assert 0.0 < error < 0.05  # bfloat16's 8-bit mantissa in the convolutions, not float32's
+    learning.sum().backward()
+    assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in mixed.parameters())
+    plain.load_state_dict(mixed.state_dict())  # the batch norms' running statistics too
+    mixed.eval(), plain.eval()
+    assert torch.equal(mixed(images, speeds), plain(images, speeds))  # acting is float32 throughout
+    with pytest.raises(ValueError, match="dqn.precision"):
+        build_q_network("cnn", inputs, 13, (256, 32), precision="float16")
+
+
 def test_random_shift_moves_each_replayed_image_by_whole_pixels_and_acting_sees_it_unshifted():
     images = torch.arange(2 * 16 * 16, dtype=torch.float32).reshape(2, 1, 16, 16)
     shift = RandomShift(2)

@@ -17,7 +17,7 @@ from pathlib import Path
 import torch
 
 from agents.learner.loggers import check_logger
-from agents.learner.networks import NETWORKS
+from agents.learner.networks import NETWORKS, PRECISIONS
 from agents.rules.avoidance import AvoidanceConfig
 from mjdrive.checks import check_range
 from mjdrive.configs import parse_overrides
@@ -73,6 +73,8 @@ class DQNConfig:
     loss: str = "smooth_l1"                # "l2" or "smooth_l1" (Huber): rewards reach -400
     reward_scale: float = 0.01             # the learner sees reward x this (the policy's optimum is unchanged)
     n_steps: int = 1                       # n-step returns (torchrl's MultiStepTransform); 1: one-step TD
+    precision: str = "float32"             # "bfloat16": the CNNs' convolutions learn in mixed precision
+                                           # (faster where the CPU has bfloat16 instructions; networks.py)
 
     def validate(self) -> None:
         check_range("dqn.lr", self.lr, 1e-7, 1.0)
@@ -89,6 +91,11 @@ class DQNConfig:
         check_range("dqn.target_update_interval", self.target_update_interval, 1, 10**7, integer=True)
         if self.network not in NETWORKS:
             raise ValueError(f"dqn.network must be one of {NETWORKS}, got {self.network!r}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"dqn.precision must be one of {PRECISIONS}, got {self.precision!r}")
+        if self.precision != "float32" and self.network == "mlp":
+            raise ValueError(f"dqn.precision={self.precision} is for the CNNs' convolutions; the mlp network "
+                             "learns in float32")
         if self.exploration not in ("egreedy", "softmax"):
             raise ValueError(f"dqn.exploration must be 'egreedy' or 'softmax', got {self.exploration!r}")
         check_range("dqn.softmax_temperature", self.softmax_temperature, 1e-3, 1e6)
@@ -304,6 +311,10 @@ PIXEL_CONFIGS: dict[str, tuple[str, ...]] = {
                 "run.updates_per_batch=4", "run.eval_interval=2000", "run.frames=6000"),
 }
 PIXEL_CONFIGS["quick40_nstep3"] = (*PIXEL_CONFIGS["quick40"], "dqn.n_steps=3")  # the n-step lever, alone
+# quick128: quick40 at seed 003's 128 x 128, where the convolutions are most of a gradient step;
+# quick128_bf16 learns them in bfloat16 mixed precision (the precision lever, alone).
+PIXEL_CONFIGS["quick128"] = (*PIXEL_CONFIGS["quick40"], "task.image_size=128")
+PIXEL_CONFIGS["quick128_bf16"] = (*PIXEL_CONFIGS["quick128"], "dqn.precision=bfloat16")
 PIXEL_CONFIGS["junctions64_traffic_from_empty_nstep3"] = (*PIXEL_CONFIGS["junctions64_traffic_from_empty"],
                                                         "dqn.n_steps=3")  # the n-step lever on target 2
 PIXEL_CONFIGS["junctions64_traffic_from_empty_lr3e4"] = (*PIXEL_CONFIGS["junctions64_traffic_from_empty"],
@@ -319,9 +330,12 @@ PIXEL_STAGES: dict[str, str] = {"junctions64_traffic_after_empty": "junctions64_
 # table3 is HighwayTrainConfig as it stands (seed 002's Table 3); table3_nstep3 learns from 3-step
 # returns, issue #15's n-step lever (the crash looked at, at 20 vehicles, was a rear-end closing for
 # 4 decisions: a cost that one-step targets carry back one decision per update).
+# table3_select evaluates twice as often on twice the episodes, so that best.pt (the run's best
+# evaluation) is picked among eight checkpoints on 16 episodes each rather than four on 8.
 HIGHWAY_CONFIGS: dict[str, tuple[str, ...]] = {
     "table3": (),
     "table3_nstep3": ("dqn.n_steps=3",),
+    "table3_select": ("run.eval_interval=2500", "run.eval_episodes=16"),
 }
 
 

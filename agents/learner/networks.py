@@ -27,6 +27,7 @@ from mjdrive.tasks.pixels import COMMANDS
 # Each CNN: the stride of its third convolution stage, and whether it branches on the command.
 _CNNS = {"cnn": (2, False), "cnn_seed003": (1, False), "cnn_seed003_branched": (1, True)}
 NETWORKS = ("mlp", *_CNNS)
+PRECISIONS = ("float32", "bfloat16")  # of the CNNs' convolutions during gradient steps
 # Pixels a side the three stages need (8/4 -> 8, 4/2 -> 3, 3 -> 1): 4 * (2 * (3 - 1) + 4 - 1) + 8.
 MIN_IMAGE_SIZE = 36
 
@@ -93,12 +94,22 @@ class PixelQNetwork(nn.Module):
     features at the first fully connected layer (seed 003 VI.A: "these two signals
     are concatenated"). With ``branches`` > 1 the head gives ``branches`` sets of Q-values and
     the last ``branches`` vector entries, a one-hot command, pick one per sample.
+
+    The convolutions run on channels-last (NHWC) tensors, which oneDNN's CPU kernels take without
+    reordering: the same function, measured faster on one core (``channels_last=False`` keeps
+    PyTorch's default NCHW layout, the benchmark's baseline; scripts/bench_pixel_networks.py).
+    With ``precision="bfloat16"`` the convolution stages of a network in training mode (the
+    gradient steps) run under ``torch.autocast`` in bfloat16, the weights, the fully connected
+    head and the Q-values staying float32: mixed precision, as GPU training uses it, here for
+    CPUs with bfloat16 instructions. Acting (eval mode) and policy files stay float32.
     """
 
     def __init__(self, image_shape: tuple[int, int, int], speed_low, speed_high, num_actions: int,
                  hidden: tuple[int, ...] = (256, 32), third_stride: int = 2, random_shift: int = 0,
-                 branches: int = 1):
+                 branches: int = 1, channels_last: bool = True, precision: str = "float32"):
         super().__init__()
+        if precision not in PRECISIONS:
+            raise ValueError(f"dqn.precision must be one of {PRECISIONS}, got {precision!r}")
         channels = image_shape[0]
         if min(image_shape[1:]) < MIN_IMAGE_SIZE:
             raise ValueError(f"the pixel Q-networks need images of at least {MIN_IMAGE_SIZE} x {MIN_IMAGE_SIZE} "
@@ -113,6 +124,9 @@ class PixelQNetwork(nn.Module):
         with torch.no_grad():
             flat = self.features.eval()(torch.zeros(1, *image_shape)).shape[1]
         self.features.train()  # a new module is in train mode, as torch's are
+        self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
+        self.features.to(memory_format=self.memory_format)
+        self.learning_dtype = getattr(torch, precision)
         self.speed_scale = _scale(speed_low, speed_high)
         self.branches, self.num_actions = branches, num_actions
         self.head = MLP(in_features=flat + len(speed_low), out_features=num_actions * branches,
@@ -122,7 +136,11 @@ class PixelQNetwork(nn.Module):
         batch = image.shape[:-3]
         pixels = image.reshape(-1, *image.shape[-3:]).float() / 255.0
         beside = torch.cat([v.reshape(pixels.shape[0], -1) for v in vectors], dim=-1)
-        features = torch.cat([self.features(self.augment(pixels)), self.speed_scale(beside)], dim=-1)
+        pixels = self.augment(pixels).contiguous(memory_format=self.memory_format)
+        mixed = self.training and self.learning_dtype != torch.float32
+        with torch.autocast(pixels.device.type, dtype=self.learning_dtype, enabled=mixed):
+            seen = self.features(pixels)
+        features = torch.cat([seen.float(), self.speed_scale(beside)], dim=-1)
         values = self.head(features)
         if self.branches > 1:  # (N, branches, actions), weighted by the one-hot command: its branch
             command = beside[:, -self.branches:]
@@ -131,10 +149,12 @@ class PixelQNetwork(nn.Module):
 
 
 def build_q_network(kind: str, specs: list, num_actions: int, hidden: tuple[int, ...],
-                    random_shift: int = 0) -> nn.Module:
+                    random_shift: int = 0, channels_last: bool = True, precision: str = "float32") -> nn.Module:
     """The Q-network ``kind`` (one of ``NETWORKS``) over the observation ``specs`` the policy
     reads: one vector spec for ``mlp``; an image spec and the vector specs beside it for the CNNs,
-    whose images are shifted by up to ``random_shift`` pixels while learning (:class:`RandomShift`)."""
+    whose images are shifted by up to ``random_shift`` pixels while learning (:class:`RandomShift`)
+    and whose convolutions run channels-last unless ``channels_last`` is False, in ``precision``
+    while learning (:class:`PixelQNetwork`)."""
     if kind == "mlp":
         if len(specs) != 1 or not hasattr(specs[0], "low"):
             raise ValueError(f"the mlp network reads one observation vector, got {len(specs)} inputs")
@@ -148,5 +168,5 @@ def build_q_network(kind: str, specs: list, num_actions: int, hidden: tuple[int,
             raise ValueError(f"the {kind} network branches on the junction command, its last input "
                              f"(task.command=true); got inputs {list(speed.names)}")
         return PixelQNetwork(tuple(image.shape), speed.low, speed.high, num_actions, hidden, third_stride,
-                             random_shift, len(COMMANDS) if branched else 1)
+                             random_shift, len(COMMANDS) if branched else 1, channels_last, precision)
     raise ValueError(f"dqn.network must be one of {NETWORKS}, got {kind!r}")

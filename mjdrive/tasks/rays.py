@@ -29,6 +29,11 @@ Options beyond seed 001 (its behaviour is the default):
   destination switches to the start's corner (and back, on and on, seed 001's
   back and forth), paying ``goal_reward`` each time; ``info["legs"]`` counts the
   destinations reached. The episode ends on a hit or after ``max_decisions``.
+* ``ray_angles``: the beams' directions (rad from the heading, + = left); seed 001's
+  three by default. More beams (``task.ray_angles=0,0.26,-0.26,0.52,-0.52``: five, 15
+  degrees apart) see an obstacle beside the path that three beams 30 degrees apart pass;
+  the observation holds one range per beam, named by its angle (``ray_+15deg``), in the
+  order given. A sensor seed 001's car does not have.
 * ``start="far_corner"``: the car starts by the far corner (node (3, 3), heading
   west along the north street) and the destination is ``goal`` mirrored through
   the town's centre (node (0, 0) by default): the corner start's trip the other way.
@@ -89,7 +94,9 @@ _TURN = {KEEP: 0.0, RIGHT: -1.0, LEFT: 1.0}  # sign of the heading change (+ = l
 # from the far corner (blocks_x, blocks_y) west along the north edge (-1: counted from the far edge).
 _START_NODES = {"corner": (0, 0), "far_corner": (-1, -1)}
 _START_STEPS = {"corner": (1, 0), "far_corner": (-1, 0)}
-GUIDANCE_NAMES = {  # the observation's entries after the three beams, by RayConfig.guidance
+# Seed 001's three proximity sensors: straight ahead and 30 degrees either side (rad, + = left).
+SEED_001_BEAMS = (0.0, np.pi / 6, -np.pi / 6)
+GUIDANCE_NAMES = {  # the observation's entries after the beams, by RayConfig.guidance
     "bearing": ("bearing", "distance"),
     "route": ("route_bearing", "route_distance"),
     "both": ("bearing", "distance", "route_bearing", "route_distance"),
@@ -123,6 +130,7 @@ class RayConfig:
     cones: int = 20
     obstacle_clearance: float = 25.0    # m kept free around the start
     ray_range: float = 20.0             # m a beam reads when it hits nothing
+    ray_angles: tuple[float, ...] = SEED_001_BEAMS  # rad from the heading, + = left, one per beam
     ray_height: float = 0.5             # m: car bodies and cones
     curb_ray_height: float = 0.1        # m: below the curbs' 0.15 m
     max_distance: float = 400.0         # m: the distance input's upper bound
@@ -149,6 +157,11 @@ class RayConfig:
         check_range("RayConfig.parked_cars", self.parked_cars, 0, 48, integer=True)
         check_range("RayConfig.cones", self.cones, 0, 200, integer=True)
         check_range("RayConfig.ray_range", self.ray_range, 1.0, 200.0, "m")
+        angles = self.ray_angles
+        if (not 1 <= len(angles) <= 16 or any(not -np.pi / 2 <= a <= np.pi / 2 for a in angles)
+                or len(set(beam_names(angles))) != len(angles)):
+            raise ValueError(f"RayConfig.ray_angles must be 1 to 16 distinct beam angles in [-pi/2, pi/2] rad "
+                             f"(+ = left, at least half a degree apart), got {angles!r}")
         check_range("RayConfig.ray_height", self.ray_height, 0.2, 1.5, "m")
         check_range("RayConfig.curb_ray_height", self.curb_ray_height, 0.02, 0.14, "m")
         check_range("RayConfig.route_ahead", self.route_ahead, 0.0, 100.0, "m")
@@ -167,6 +180,14 @@ class RayConfig:
         except (TypeError, ValueError) as error:
             raise ValueError(f"RayConfig.goal: {error}") from None
         self.speed_control.validate()
+
+
+def beam_names(angles: tuple[float, ...]) -> tuple[str, ...]:
+    """The observation's name of each beam: seed 001's three as its sensors were named
+    (``ray_centre``, ``ray_left``, ``ray_right``), any other set by angle (``ray_+15deg``)."""
+    if tuple(angles) == SEED_001_BEAMS:
+        return ("ray_centre", "ray_left", "ray_right")
+    return tuple(f"ray_{np.degrees(a):+.0f}deg" for a in angles)
 
 
 def _check_input_bounds(config: RayConfig, network, graph: StreetGraph) -> None:
@@ -219,7 +240,8 @@ class RayTask(TaskBase):
         self.world = world = World(network, mocap_cars=cfg.parked_cars, cones=cfg.cones,
                                    scene_config=SceneConfig(seed=cfg.scenery_seed))
         self.rig = SensorRig(world, SensorConfig(ray_height=cfg.ray_height, ray_low_height=cfg.curb_ray_height,
-                                                 ray_level=True, ray_range=cfg.ray_range))
+                                                 ray_level=True, ray_range=cfg.ray_range,
+                                                 ray_angles=tuple(cfg.ray_angles)))
         self.speed_pid = SpeedPID(cfg.speed_control)
         self.controls_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
         self.max_decisions = cfg.max_decisions
@@ -251,9 +273,10 @@ class RayTask(TaskBase):
         bounds = {"bearing": (-np.pi, np.pi), "distance": (0.0, config.max_distance),
                   "route_bearing": (-np.pi, np.pi), "route_distance": (0.0, config.max_route_distance)}
         names = GUIDANCE_NAMES[config.guidance]
-        return {OBSERVATION_KEY: ObservationSpec(("ray_centre", "ray_left", "ray_right", *names),
-                                                 (0.0, 0.0, 0.0, *(bounds[n][0] for n in names)),
-                                                 (r, r, r, *(bounds[n][1] for n in names)))}
+        beams = beam_names(config.ray_angles)
+        return {OBSERVATION_KEY: ObservationSpec((*beams, *names),
+                                                 (*(0.0 for _ in beams), *(bounds[n][0] for n in names)),
+                                                 (*(r for _ in beams), *(bounds[n][1] for n in names)))}
 
     # --- episodes ---------------------------------------------------------------------
 
@@ -431,12 +454,13 @@ class RayTask(TaskBase):
         world = self.world
         x, y, yaw = world.car.pose(world.data)
         dx, dy = self.goal - np.array([x, y])
-        values = dict(zip(("ray_centre", "ray_left", "ray_right"), self.rig.rays()))
+        beams = beam_names(self.config.ray_angles)
+        values = dict(zip(beams, self.rig.rays()))
         values["bearing"] = float(wrap_angle(np.arctan2(dy, dx) - yaw))
         values["distance"] = float(np.hypot(dx, dy))
         if self.config.guidance != "bearing":
             point, values["route_distance"] = self._route_point, self._route_distance
             values["route_bearing"] = float(wrap_angle(np.arctan2(point[1] - y, point[0] - x) - yaw))
         observation = observation_vector(self.observation_specs[OBSERVATION_KEY], values)
-        self._min_ray = float(observation[:3].min())
+        self._min_ray = float(observation[:len(beams)].min())
         return {OBSERVATION_KEY: observation}
