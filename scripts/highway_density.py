@@ -10,7 +10,10 @@ all of them, as mean ± sample standard deviation over seeds beside the paper's
 Tables 4-7, and the training time of each run. Rerun with:
 
     python scripts/highway_density.py [--configs table3 table3_nstep3] [--algos ddqn] [--seeds 0 1 2]
-                                      [--episodes 100] [--eval-seed 2024] [--jobs 2]
+                                      [--episodes 100] [--eval-seed 2024] [--jobs 2] [--policy last|best]
+
+``--policy best`` evaluates each run's best.pt (the best of its in-training evaluations, on
+the training episodes' seeds) in place of its last policy, policy.pt.
 
 Training and evaluation run in ``--jobs`` processes at once (one core each).
 """
@@ -50,13 +53,17 @@ def train(config: str, algo: str, seed: int) -> None:
     train_run("highway", algo, seed, run_dir(config, algo, seed), list(HIGHWAY_CONFIGS[config]))
 
 
-def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int) -> dict:
-    """Per density: success, mean reward and duration of the first 20 episodes and of all;
-    cached in the run directory."""
-    cache = run_dir(config, algo, seed) / f"density_{episodes}{eval_seed_suffix(eval_seed)}.json"
+POLICY_FILES = {"last": "policy.pt", "best": "best.pt"}
+
+
+def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int, which: str = "last") -> dict:
+    """Per density: success, mean reward and duration of the first 20 episodes and of all, for the
+    run's last policy or its best (``which``); cached in the run directory."""
+    mark = "" if which == "last" else "_best"  # the last policy's caches keep their names
+    cache = run_dir(config, algo, seed) / f"density_{episodes}{eval_seed_suffix(eval_seed)}{mark}.json"
     if cache.exists():
         return {int(k): v for k, v in json.loads(cache.read_text()).items()}
-    policy = Policy.load("highway", run_dir(config, algo, seed) / "policy.pt")
+    policy = Policy.load("highway", run_dir(config, algo, seed) / POLICY_FILES[which])
     results = density_sweep(policy, DENSITIES, episodes, eval_seed, progress=False)
     success = record("highway").success
     scores = {}
@@ -84,6 +91,8 @@ def main() -> None:
     parser.add_argument("--eval-seed", type=int, default=EVAL_SEED,
                         help=f"the seed the evaluation episodes are drawn from (default {EVAL_SEED})")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--policy", choices=sorted(POLICY_FILES), default="last",
+                        help="each run's final policy, or the one of its best evaluation in training")
     parser.add_argument("--plots", default="docs/images/results", help="folder for the PNG plots")
     args = parser.parse_args()
     RUNS.mkdir(exist_ok=True)
@@ -92,9 +101,11 @@ def main() -> None:
         list(pool.map(lambda job: train(*job), jobs))
     # Evaluations run in worker processes: in threads they would share one interpreter lock.
     with process_pool(args.jobs) as pool:
-        results = pool.map(evaluate, *zip(*jobs), [args.episodes] * len(jobs), [args.eval_seed] * len(jobs))
+        results = pool.map(evaluate, *zip(*jobs), [args.episodes] * len(jobs), [args.eval_seed] * len(jobs),
+                           [args.policy] * len(jobs))
         scores = dict(zip(jobs, results))
-    print(f"{args.episodes} episodes per density from seed {args.eval_seed}, the same for every policy; "
+    print(f"{args.policy} policies ({POLICY_FILES[args.policy]}); "
+          f"{args.episodes} episodes per density from seed {args.eval_seed}, the same for every policy; "
           f"mean ± sample standard deviation over {len(args.seeds)} seeds")
     print("| configuration | algorithm | vehicles | episodes | success | mean reward | mean duration (s) | paper |")
     print("|---|---|---|---|---|---|---|---|")
@@ -115,7 +126,8 @@ def main() -> None:
             f"{100 * scores[job][n]['all']['success']:.0f} %" for n in DENSITIES) + " |")
     plots = Path(args.plots)
     asked = runs_name(args.configs, args.algos)  # the first sweep's figures keep their names
-    suffix = ("" if asked == "table3" else f"_{asked}") + eval_seed_suffix(args.eval_seed)
+    suffix = (("" if asked == "table3" else f"_{asked}") + eval_seed_suffix(args.eval_seed)
+              + ("" if args.policy == "last" else "_best"))
     mean_success = {f"{config} {algo} (mean of {len(args.seeds)} seeds)": {
         n: float(np.mean([scores[(config, algo, s)][n]["all"]["success"] for s in args.seeds])) for n in DENSITIES}
         for config in args.configs for algo in args.algos}
