@@ -1,5 +1,5 @@
 """The ego's sensor rig: depth + segmentation camera, grayscale camera, collision,
-lane invasion, three rangefinder beams, and the car's own motion.
+lane invasion, rangefinder beams (seed 001's three by default), and the car's own motion.
 
 Cameras render only when a reading asks for them (``read(camera=True)``),
 never on physics substeps. Everything else is cheap and read every time.

@@ -8,7 +8,8 @@ the trainer's networks use, and learning in float32 or in bfloat16 mixed precisi
 (``dqn.precision``; fast only on CPUs with bfloat16 instructions, which the output says).
 A gradient step is what the trainer does per update: the online network on a batch of 32
 frames, the target network on the next frames, backward, Adam. Latency is one greedy forward
-pass on one frame. The ratio is against seed 003's network at its own input, NCHW, on the
+pass on one frame (acting is float32 whatever the precision, so a bfloat16 row's latency is its
+float32 row's pass again). The ratio is against seed 003's network at its own input, NCHW, on the
 CPU in the same run. On a GPU machine, ``--devices cpu cuda`` gives the learner's speed-up from
 ``--device cuda``. Rerun with:
 
@@ -122,16 +123,18 @@ def main() -> None:
     for _ in range(args.repeats):
         for key, (network, shape, device) in cases.items():
             rates[key].append(gradient_steps_per_second(network, shape, args.steps, device))
-    base = float(np.median(rates[next(iter(cases))]))
+    base_rates = np.array(rates[next(iter(cases))])
+    base = float(np.median(base_rates))
     print(f"CPU bfloat16 instructions: {cpu_bfloat16()}")
     print("| network | layout | precision | camera input | image (C, H, W) | device | parameters "
-          "| gradient steps / s (batch 32) | ratio (lowest-highest repeat) | greedy latency per frame (ms) |")
+          "| gradient steps / s (batch 32) | ratio (lowest-highest round) | greedy latency per frame (ms) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for key, (network, shape, device) in cases.items():
         name, layout, precision, label, device_name = key
         rate, parameters = float(np.median(rates[key])), sum(p.numel() for p in network.parameters())
+        paired = np.array(rates[key]) / base_rates  # each repeat against the base measured in the same round
         print(f"| `{name}` | {layout} | {precision} | {label} | {shape} | {device_name} | {parameters / 1e6:.2f}M "
-              f"| {rate:.1f} | {rate / base:.2f} ({min(rates[key]) / base:.2f}-{max(rates[key]) / base:.2f}) "
+              f"| {rate:.1f} | {rate / base:.2f} ({paired.min():.2f}-{paired.max():.2f}) "
               f"| {latency_ms(network, shape, args.frames, device):.2f} |")
     print(f"Rerun: python scripts/bench_pixel_networks.py --steps {args.steps} --frames {args.frames} "
           f"--repeats {args.repeats} --devices {' '.join(args.devices)}")

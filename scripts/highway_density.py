@@ -12,8 +12,9 @@ Tables 4-7, and the training time of each run. Rerun with:
     python scripts/highway_density.py [--configs table3 table3_nstep3] [--algos ddqn] [--seeds 0 1 2]
                                       [--episodes 100] [--eval-seed 2024] [--jobs 2] [--policy last|best]
 
-``--policy best`` evaluates each run's best.pt (the best of its in-training evaluations, on
-the training episodes' seeds) in place of its last policy, policy.pt.
+``--policy best`` evaluates each run's best.pt (the best of its in-training evaluations, whose
+episodes are drawn from the run's seed + 1000003, not from ``--eval-seed``) in place of its last
+policy, policy.pt.
 
 Training and evaluation run in ``--jobs`` processes at once (one core each).
 """

@@ -211,12 +211,12 @@ def test_more_beams_see_a_cone_beside_the_path_that_seed_001s_three_pass():
         mujoco.mj_forward(world.model, world.data)
         seen = task.observe()[OBSERVATION_KEY][:5]
         assert 5.0 < seen[1] < along + 0.05 < clear[1]  # the cone's near side, on the 15 degree beam
-        assert np.allclose(seen[[0, 2, 3, 4]], clear[[0, 2, 3, 4]])  # seed 001's three (0, +-30) pass it
+        assert np.allclose(seen[[0, 2, 3, 4]], clear[[0, 2, 3, 4]])  # the other four, seed 001's three among them
     finally:
         task.close()
 
 
-@pytest.mark.parametrize("angles", [(), (0.0, 2.0), (0.1, 0.1)])
+@pytest.mark.parametrize("angles", [(), (0.0, 2.0), (0.1, 0.1), (0.0, -0.0), (0.185, 0.199)])
 def test_beam_angles_outside_the_range_or_repeated_are_refused_naming_the_field(angles):
     with pytest.raises(ValueError, match="RayConfig.ray_angles"):
         RayConfig(ray_angles=angles).validate()

@@ -64,15 +64,18 @@ def test_channels_last_convolutions_compute_the_same_q_values_and_gradients(netw
     nhwc = build_q_network(network, inputs, 13, (256, 32))
     nchw = build_q_network(network, inputs, 13, (256, 32), channels_last=False)
     nchw.load_state_dict(nhwc.state_dict())
-    assert next(m for m in nhwc.modules() if isinstance(m, torch.nn.Conv2d)).weight.is_contiguous(
-        memory_format=torch.channels_last)
+    def first_weight(q):
+        return next(m for m in q.modules() if isinstance(m, torch.nn.Conv2d)).weight
+
+    assert first_weight(nhwc).is_contiguous(memory_format=torch.channels_last)
+    assert not first_weight(nchw).is_contiguous(memory_format=torch.channels_last)  # 6 channels: the layouts differ
     images = torch.randint(0, 256, (8, *specs[PIXELS].shape), dtype=torch.uint8)
     speeds = torch.linspace(0.0, 10.0, 8).reshape(8, 1)
     values = [q.train()(images, speeds) for q in (nhwc, nchw)]
     assert torch.allclose(values[0], values[1], atol=1e-5) and values[0].abs().max() > 1e-3
     for q, v in zip((nhwc, nchw), values):
         v.max(dim=-1).values.sum().backward()
-    first = [next(m for m in q.modules() if isinstance(m, torch.nn.Conv2d)).weight.grad for q in (nhwc, nchw)]
+    first = [first_weight(q).grad for q in (nhwc, nchw)]
     assert torch.allclose(first[0], first[1], atol=1e-4) and first[0].abs().max() > 1e-4
 
 

@@ -7,8 +7,8 @@ described). Both CNNs have seed 003's three convolution stages of 32, 64 and
 256 -> 32 -> actions (``hidden`` gives the widths). The paper gives no kernel
 sizes; these are the Atari DQN's (8/4, 4/2, 3/1). ``cnn`` strides its third
 stage by 2, which leaves a 6 x 6 map instead of 12 x 12: 0.67M parameters
-instead of 2.44M, and 19.4 instead of 11.8 gradient steps per second on one
-core of this machine (batch 32; docs/benchmarks.md). ``cnn_seed003_branched`` is
+instead of 2.44M, and 1.6-1.7x the gradient steps per second on one core
+(batch 32; scripts/bench_pixel_networks.py, docs/benchmarks.md). ``cnn_seed003_branched`` is
 seed 003's network with one fully connected head per junction command, the one
 the command picks giving the Q-values: the branched architecture of conditional
 imitation learning (Codevilla et al., "End-to-end driving via conditional
@@ -16,6 +16,8 @@ imitation learning", ICRA 2018), for the pixel task with ``task.command=true``.
 """
 
 from __future__ import annotations
+
+from contextlib import nullcontext
 
 import torch
 from torch import nn
@@ -138,7 +140,7 @@ class PixelQNetwork(nn.Module):
         beside = torch.cat([v.reshape(pixels.shape[0], -1) for v in vectors], dim=-1)
         pixels = self.augment(pixels).contiguous(memory_format=self.memory_format)
         mixed = self.training and self.learning_dtype != torch.float32
-        with torch.autocast(pixels.device.type, dtype=self.learning_dtype, enabled=mixed):
+        with torch.autocast(pixels.device.type, dtype=self.learning_dtype) if mixed else nullcontext():
             seen = self.features(pixels)
         features = torch.cat([seen.float(), self.speed_scale(beside)], dim=-1)
         values = self.head(features)

@@ -1,4 +1,4 @@
-"""Seed 001's destination-seeking car: three rangefinder beams, the bearing and the distance.
+"""Seed 001's destination-seeking car: rangefinder beams (three by default), the bearing and the distance.
 
 The car starts at one corner of the town (by node (0, 0), heading east along
 the town's south street) and must reach the far
@@ -6,7 +6,7 @@ corner (node (3, 3) in the default town, (blocks_x, blocks_y) in ``town``, the
 task's :class:`~mjdrive.roads.town.TownConfig`) along the streets without hitting anything: the curbs,
 and the parked cars and traffic cones spread over the streets at each reset
 (seed 001's car must "follow the path or the road without hitting any
-obstacles"). It sees three beams (straight ahead and 30 degrees either side,
+obstacles"). By default it sees three beams (straight ahead and 30 degrees either side,
 as far as ``ray_range``; each beam is a pair of level rays, one at
 ``ray_height`` for car bodies and cones and one at ``curb_ray_height`` for
 the 0.15 m curbs, reading the nearer) and the bearing (rad, + = to the left)
@@ -30,7 +30,7 @@ Options beyond seed 001 (its behaviour is the default):
   back and forth), paying ``goal_reward`` each time; ``info["legs"]`` counts the
   destinations reached. The episode ends on a hit or after ``max_decisions``.
 * ``ray_angles``: the beams' directions (rad from the heading, + = left); seed 001's
-  three by default. More beams (``task.ray_angles=0,0.26,-0.26,0.52,-0.52``: five, 15
+  three by default. More beams (``task.ray_angles=0,0.2618,-0.2618,0.5236,-0.5236``: five, 15
   degrees apart) see an obstacle beside the path that three beams 30 degrees apart pass;
   the observation holds one range per beam, named by its angle (``ray_+15deg``), in the
   order given. A sensor seed 001's car does not have.
@@ -94,8 +94,7 @@ _TURN = {KEEP: 0.0, RIGHT: -1.0, LEFT: 1.0}  # sign of the heading change (+ = l
 # from the far corner (blocks_x, blocks_y) west along the north edge (-1: counted from the far edge).
 _START_NODES = {"corner": (0, 0), "far_corner": (-1, -1)}
 _START_STEPS = {"corner": (1, 0), "far_corner": (-1, 0)}
-# Seed 001's three proximity sensors: straight ahead and 30 degrees either side (rad, + = left).
-SEED_001_BEAMS = (0.0, np.pi / 6, -np.pi / 6)
+SEED_001_BEAMS = SensorConfig().ray_angles  # seed 001's three: ahead and 30 degrees either side (rad, + = left)
 GUIDANCE_NAMES = {  # the observation's entries after the beams, by RayConfig.guidance
     "bearing": ("bearing", "distance"),
     "route": ("route_bearing", "route_distance"),
@@ -159,9 +158,10 @@ class RayConfig:
         check_range("RayConfig.ray_range", self.ray_range, 1.0, 200.0, "m")
         angles = self.ray_angles
         if (not 1 <= len(angles) <= 16 or any(not -np.pi / 2 <= a <= np.pi / 2 for a in angles)
+                or (len(angles) > 1 and np.diff(np.sort(angles)).min() < np.radians(1.0))
                 or len(set(beam_names(angles))) != len(angles)):
-            raise ValueError(f"RayConfig.ray_angles must be 1 to 16 distinct beam angles in [-pi/2, pi/2] rad "
-                             f"(+ = left, at least half a degree apart), got {angles!r}")
+            raise ValueError(f"RayConfig.ray_angles must be 1 to 16 beam angles in [-pi/2, pi/2] rad (+ = left), "
+                             f"at least a degree apart and with distinct whole-degree names, got {angles!r}")
         check_range("RayConfig.ray_height", self.ray_height, 0.2, 1.5, "m")
         check_range("RayConfig.curb_ray_height", self.curb_ray_height, 0.02, 0.14, "m")
         check_range("RayConfig.route_ahead", self.route_ahead, 0.0, 100.0, "m")
@@ -187,7 +187,7 @@ def beam_names(angles: tuple[float, ...]) -> tuple[str, ...]:
     (``ray_centre``, ``ray_left``, ``ray_right``), any other set by angle (``ray_+15deg``)."""
     if tuple(angles) == SEED_001_BEAMS:
         return ("ray_centre", "ray_left", "ray_right")
-    return tuple(f"ray_{np.degrees(a):+.0f}deg" for a in angles)
+    return tuple(f"ray_{np.degrees(a) + 0.0:+.0f}deg" for a in angles)  # + 0.0: -0 names as +0
 
 
 def _check_input_bounds(config: RayConfig, network, graph: StreetGraph) -> None:
@@ -449,13 +449,13 @@ class RayTask(TaskBase):
         return xmin + margin <= x <= xmax - margin and ymin + margin <= y <= ymax - margin
 
     def observe(self) -> dict[str, np.ndarray]:
-        """The three beams (m), the bearing (rad, + = left) and the distance (m) to the destination
+        """The beams' ranges (m, one per ``ray_angles``), the bearing (rad, + = left) and the distance (m) to the destination
         (or to the route's look-ahead point and along the route, see ``config.guidance``)."""
         world = self.world
         x, y, yaw = world.car.pose(world.data)
         dx, dy = self.goal - np.array([x, y])
         beams = beam_names(self.config.ray_angles)
-        values = dict(zip(beams, self.rig.rays()))
+        values = dict(zip(beams, self.rig.rays(), strict=True))
         values["bearing"] = float(wrap_angle(np.arctan2(dy, dx) - yaw))
         values["distance"] = float(np.hypot(dx, dy))
         if self.config.guidance != "bearing":
