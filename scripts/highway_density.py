@@ -31,7 +31,7 @@ import numpy as np
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
 from agents.evaluation.episodes import EVAL_SEED, eval_seed_suffix, summarise
 from agents.evaluation.highway import PAPER, density_sweep
-from agents.evaluation.report import plot_collision_rate, plot_density, runs_name
+from agents.evaluation.report import mean_and_spread, plot_collision_rate, plot_density, runs_name
 from agents.evaluation.workers import process_pool
 from agents.learner.checkpoints import load_state
 from agents.learner.config import HIGHWAY_CONFIGS
@@ -75,12 +75,6 @@ def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int, w
             scores[n][label] = {"success": s.success, "reward": s.mean_return, "duration": s.mean_duration}
     write_text_atomically(cache, json.dumps(scores))
     return scores
-
-
-def mean_and_spread(values: np.ndarray, unit: str = "") -> str:
-    """``mean ± sample standard deviation`` over the seeds (0 for one seed)."""
-    spread = values.std(ddof=1) if len(values) > 1 else 0.0
-    return f"{values.mean():.1f} ± {spread:.1f}{unit}"
 
 
 def main() -> None:

@@ -46,7 +46,7 @@ from agents.evaluation.episodes import (
     summarise,
 )
 from agents.evaluation.latency import pixel_latency
-from agents.evaluation.report import plot_collision_rate, plot_seed_spread, runs_name, table
+from agents.evaluation.report import mean_and_spread, plot_collision_rate, plot_seed_spread, runs_name, table
 from agents.evaluation.workers import process_pool
 from agents.learner.checkpoints import load_policy_file
 from agents.learner.config import PIXEL_CONFIGS, PIXEL_STAGES
@@ -203,9 +203,7 @@ def main() -> None:
             cells = []
             for name, scale, unit in MEASURES:
                 values = np.array([scores[(config, algo, s)][name] for s in args.seeds]) * scale
-                spread = values.std(ddof=1) if len(values) > 1 else 0.0  # the sample standard deviation
-                cells.append(f"{values.mean():.2f} ± {spread:.2f}{unit}" if unit == " m"
-                             else f"{values.mean():.1f} ± {spread:.1f}{unit}")
+                cells.append(mean_and_spread(values, unit, digits=2 if unit == " m" else 1))
             print(f"| {config} | {algo} | " + " | ".join(cells) + " |")
     print("\nper run, and uniform-random steering on the same episodes")
     rows = [(f"{config} {algo} seed {seed}", Summary(**scores[(config, algo, seed)])) for config, algo, seed in jobs]

@@ -89,6 +89,14 @@ def table(rows: list[tuple[str, Summary]], columns: tuple[str, ...], first: str 
     return "\n".join(lines)
 
 
+def mean_and_spread(values, unit: str = "", digits: int = 1) -> str:
+    """``mean ± sample standard deviation`` of ``values`` (one per training seed; 0 for one seed),
+    with ``digits`` decimals and ``unit`` after: how the scripts' tables report spread over seeds."""
+    values = np.asarray(values, dtype=float)
+    spread = values.std(ddof=1) if len(values) > 1 else 0.0
+    return f"{values.mean():.{digits}f} ± {spread:.{digits}f}{unit}"
+
+
 def runs_name(configs: list[str], algos: list[str]) -> str:
     """A figure's name for the runs of ``configs`` x ``algos``: the configurations, and the algorithms
     where not both DQN and Double DQN were asked for (``"masks64"``, ``"masks64_ddqn"``)."""
