@@ -9,7 +9,7 @@ import mjdrive  # noqa: F401
 from agents.learner.checkpoints import CheckpointError, PolicyFile
 from agents.learner.networks import q_network
 from agents.learner.policies import POLICY_DIR, actor_from_policy, load_actor
-from agents.registry import train_config
+from agents.registry import record, train_config
 from agents.rules.supervisor import BRAKING, DRIVING, TTC_BRAKE, Supervisor, TTCBrakeConfig
 
 
@@ -87,7 +87,8 @@ def test_shipped_policies_load_and_say_what_made_them(task):
     from agents.learner.policies import task_config_of
     from mjdrive.configs import flatten
 
-    path = POLICY_DIR / f"{task}_ddqn_seed0.pt"
+    path = record(task).shipped
+    assert path.parent == POLICY_DIR and path.stem.endswith("_ddqn_seed0")
     actor, policy = load_actor(path, task)
     assert (policy.task, policy.algo, policy.seed) == (task, "ddqn", 0)  # as the file is named
     assert policy.command.startswith(f"mjdrive train {task} --algo ddqn --seed 0")
