@@ -3,8 +3,8 @@ frame, on one CPU thread and on each other device asked for, measured in the sam
 
 Each row is a network over one camera input: seed 003's (128 x 128 grayscale) and the
 smaller ones the pixel task offers (``task.image_size``, ``task.image``, ``task.frame_stack``),
-with its convolutions in PyTorch's default NCHW memory layout or channels-last (NHWC), which
-the trainer's networks use, and learning in float32 or in bfloat16 mixed precision
+with its convolutions in PyTorch's default NCHW memory layout or channels-last (NHWC,
+``dqn.channels_last``), and learning in float32 or in bfloat16 mixed precision
 (``dqn.precision``; fast only on CPUs with bfloat16 instructions, which the output says).
 A gradient step is what the trainer does per update: the online network on a batch of 32
 frames, the target network on the next frames, backward, Adam. Latency is one greedy forward
@@ -37,8 +37,8 @@ def _synchronise(device: torch.device) -> None:
 
 # (network, memory layout of its convolutions, their precision while learning, camera input as
 # PixelConfig fields): seed 003's network at its input, NCHW, float32 first, the ratios' base (the
-# trainer's networks before issue 15); the networks train channels-last (NHWC) since, and in
-# bfloat16 mixed precision with dqn.precision=bfloat16.
+# trainer's default); dqn.channels_last=true trains channels-last (NHWC), dqn.precision=bfloat16
+# in bfloat16 mixed precision.
 ROWS = (
     ("cnn_seed003", "NCHW", "float32", {}),
     ("cnn_seed003", "NHWC", "float32", {}),

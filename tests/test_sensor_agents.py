@@ -61,8 +61,8 @@ def test_channels_last_convolutions_compute_the_same_q_values_and_gradients(netw
     specs = PixelTask.policy_specs(PixelConfig(image="masks", image_size=64, frame_stack=2))
     inputs = [specs[PIXELS], specs[SPEED_KEY]]
     torch.manual_seed(0)
-    nhwc = build_q_network(network, inputs, 13, (256, 32))
-    nchw = build_q_network(network, inputs, 13, (256, 32), channels_last=False)
+    nhwc = build_q_network(network, inputs, 13, (256, 32), channels_last=True)
+    nchw = build_q_network(network, inputs, 13, (256, 32))  # PyTorch's default layout, the default here
     nchw.load_state_dict(nhwc.state_dict())
     def first_weight(q):
         return next(m for m in q.modules() if isinstance(m, torch.nn.Conv2d)).weight

@@ -75,6 +75,8 @@ class DQNConfig:
     n_steps: int = 1                       # n-step returns (torchrl's MultiStepTransform); 1: one-step TD
     precision: str = "float32"             # "bfloat16": the CNNs' convolutions learn in mixed precision
                                            # (faster where the CPU has bfloat16 instructions; networks.py)
+    channels_last: bool = False            # the CNNs' convolutions in NHWC memory: faster on CPUs, another
+                                           # order of sums (a seed does not train as in NCHW; networks.py)
 
     def validate(self) -> None:
         check_range("dqn.lr", self.lr, 1e-7, 1.0)
@@ -311,9 +313,10 @@ PIXEL_CONFIGS: dict[str, tuple[str, ...]] = {
                 "run.updates_per_batch=4", "run.eval_interval=2000", "run.frames=6000"),
 }
 PIXEL_CONFIGS["quick40_nstep3"] = (*PIXEL_CONFIGS["quick40"], "dqn.n_steps=3")  # the n-step lever, alone
-# quick128: quick40 at seed 003's 128 x 128, where the convolutions are most of a gradient step;
-# quick128_bf16 learns them in bfloat16 mixed precision (the precision lever, alone).
-PIXEL_CONFIGS["quick128"] = (*PIXEL_CONFIGS["quick40"], "task.image_size=128")
+# quick128: quick40 at seed 003's 128 x 128, where the convolutions are most of a gradient step
+# (channels-last, as its runs were made); quick128_bf16 learns them in bfloat16 mixed precision
+# (the precision lever, alone).
+PIXEL_CONFIGS["quick128"] = (*PIXEL_CONFIGS["quick40"], "task.image_size=128", "dqn.channels_last=true")
 PIXEL_CONFIGS["quick128_bf16"] = (*PIXEL_CONFIGS["quick128"], "dqn.precision=bfloat16")
 PIXEL_CONFIGS["junctions64_traffic_from_empty_nstep3"] = (*PIXEL_CONFIGS["junctions64_traffic_from_empty"],
                                                         "dqn.n_steps=3")  # the n-step lever on target 2

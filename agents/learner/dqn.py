@@ -29,7 +29,7 @@ def make_actor(specs: list, keys: tuple[str, ...], action_spec, config: DQNConfi
     are ``specs``); its outputs are ``{prefix}action``, ``{prefix}action_value`` and
     ``{prefix}chosen_action_value``."""
     network = build_q_network(config.network, specs, int(action_spec.n), config.hidden, config.random_shift,
-                              precision=config.precision)
+                              channels_last=config.channels_last, precision=config.precision)
     per_sample = Categorical(int(action_spec.n))  # the actor's spec excludes the batch shape
     return QValueActor(network, in_keys=list(keys), spec=per_sample,
                        action_key=f"{prefix}action", action_value_key=f"{prefix}action_value",

@@ -97,9 +97,11 @@ class PixelQNetwork(nn.Module):
     are concatenated"). With ``branches`` > 1 the head gives ``branches`` sets of Q-values and
     the last ``branches`` vector entries, a one-hot command, pick one per sample.
 
-    The convolutions run on channels-last (NHWC) tensors, which oneDNN's CPU kernels take without
-    reordering: the same function, measured faster on one core (``channels_last=False`` keeps
-    PyTorch's default NCHW layout, the benchmark's baseline; scripts/bench_pixel_networks.py).
+    With ``channels_last=True`` the convolutions run on channels-last (NHWC) tensors, which oneDNN's
+    CPU kernels take without reordering: the same function, measured 1.1-1.2x faster on one core
+    (scripts/bench_pixel_networks.py), but summed in another order, so a seeded run does not train
+    as it does in PyTorch's default NCHW layout (the fixed-seed learning test's run lands elsewhere);
+    off by default for that reason (``dqn.channels_last``).
     With ``precision="bfloat16"`` the convolution stages of a network in training mode (the
     gradient steps) run under ``torch.autocast`` in bfloat16, the weights, the fully connected
     head and the Q-values staying float32: mixed precision, as GPU training uses it, here for
@@ -108,7 +110,7 @@ class PixelQNetwork(nn.Module):
 
     def __init__(self, image_shape: tuple[int, int, int], speed_low, speed_high, num_actions: int,
                  hidden: tuple[int, ...] = (256, 32), third_stride: int = 2, random_shift: int = 0,
-                 branches: int = 1, channels_last: bool = True, precision: str = "float32"):
+                 branches: int = 1, channels_last: bool = False, precision: str = "float32"):
         super().__init__()
         if precision not in PRECISIONS:
             raise ValueError(f"dqn.precision must be one of {PRECISIONS}, got {precision!r}")
@@ -151,11 +153,11 @@ class PixelQNetwork(nn.Module):
 
 
 def build_q_network(kind: str, specs: list, num_actions: int, hidden: tuple[int, ...],
-                    random_shift: int = 0, channels_last: bool = True, precision: str = "float32") -> nn.Module:
+                    random_shift: int = 0, channels_last: bool = False, precision: str = "float32") -> nn.Module:
     """The Q-network ``kind`` (one of ``NETWORKS``) over the observation ``specs`` the policy
     reads: one vector spec for ``mlp``; an image spec and the vector specs beside it for the CNNs,
     whose images are shifted by up to ``random_shift`` pixels while learning (:class:`RandomShift`)
-    and whose convolutions run channels-last unless ``channels_last`` is False, in ``precision``
+    and whose convolutions run channels-last where ``channels_last`` is set, in ``precision``
     while learning (:class:`PixelQNetwork`)."""
     if kind == "mlp":
         if len(specs) != 1 or not hasattr(specs[0], "low"):
