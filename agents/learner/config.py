@@ -340,6 +340,8 @@ HIGHWAY_CONFIGS: dict[str, tuple[str, ...]] = {
     "table3_nstep3": ("dqn.n_steps=3",),
     "table3_select": ("run.eval_interval=2500", "run.eval_episodes=16"),
 }
+# table3_select with the target network synced every 500 gradient steps (Table 3: 50): a steadier learner?
+HIGHWAY_CONFIGS["table3_select_sync500"] = (*HIGHWAY_CONFIGS["table3_select"], "dqn.target_update_interval=500")
 
 
 @dataclass(frozen=True)
