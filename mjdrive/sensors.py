@@ -17,6 +17,9 @@ from mjdrive.checks import check_range
 from mjdrive.scene import COLLISION_GROUP, FRONT_CAMERA
 from mjdrive.world import World
 
+BEAM_RAY_SPACING = np.radians(1.0)  # rad: the widest gap between two rays of one wide beam (a cone is
+                                    # 0.14 m wide at 0.5 m: seen surely within 8 m)
+
 
 @dataclass(frozen=True)
 class SensorConfig:
@@ -39,6 +42,11 @@ class SensorConfig:
     # Level beams: horizontal in the car's heading whatever its pitch and roll, from the
     # heights above the ground, so that a low beam never dips into the road.
     ray_level: bool = False
+    # Each beam's full width at ray_height (rad; 0 = one thin ray): a beam as wide as a proximity
+    # sensor's cone reads the nearest thing among rays at most BEAM_RAY_SPACING apart across it,
+    # so that it sees a cone in the car's path between two thin rays' lines. The low ray stays
+    # thin: wide, it would read the curb beside the lane (6.8 m ahead for a 30 degree beam).
+    beam_width: float = 0.0
 
     def validate(self) -> None:
         for name in ("camera_width", "camera_height"):
@@ -48,6 +56,7 @@ class SensorConfig:
         check_range("SensorConfig.ray_height", self.ray_height, 0.02, 3.0, "m")
         if self.ray_low_height:
             check_range("SensorConfig.ray_low_height", self.ray_low_height, 0.02, self.ray_height, "m")
+        check_range("SensorConfig.beam_width", self.beam_width, 0.0, np.pi / 2, "rad")
 
 
 @dataclass(frozen=True)
@@ -101,8 +110,11 @@ class SensorRig:
         self._camera: DepthSegmentationCamera | None = None  # made on first use
         self._gray: GrayscaleCamera | None = None
         self.renders = 0
-        heights = [self.config.ray_height] + ([self.config.ray_low_height] if self.config.ray_low_height else [])
-        self._ray_origins = [np.array([world.ego_front, 0.0, h]) for h in heights]  # chassis frame
+        cfg = self.config
+        heights = [(cfg.ray_height, cfg.beam_width)] + ([(cfg.ray_low_height, 0.0)] if cfg.ray_low_height else [])
+        # per height: its origin in the chassis frame, each ray's beam and its direction (chassis frame)
+        self._ray_sets = [(np.array([world.ego_front, 0.0, h]), *beam_rays(cfg.ray_angles, width))
+                          for h, width in heights]
         self._own_geoms = model.body_rootid[model.geom_bodyid] == model.body_rootid[world.car.chassis_id]
         self._ray_groups = np.zeros(6, dtype=np.uint8)
         self._ray_groups[[0, COLLISION_GROUP]] = 1  # what a beam can hit: solid things
@@ -157,7 +169,8 @@ class SensorRig:
 
     def rays(self) -> np.ndarray:
         """Ranges (m) of the beams from the front bumper, shape (len(ray_angles),): the nearest
-        solid thing along each (up to ``ray_range``), over its one or two heights."""
+        solid thing along each (up to ``ray_range``), over its one or two heights and, for a
+        wide beam (``beam_width``), over the rays across it at ``ray_height``."""
         data, cfg = self.world.data, self.config
         chassis = self.world.car.chassis_id
         rotation = data.xmat[chassis].reshape(3, 3)
@@ -167,13 +180,20 @@ class SensorRig:
             c, s = np.cos(yaw), np.sin(yaw)
             rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
             base = np.array([base[0], base[1], 0.0])
-        ranges = np.full(len(cfg.ray_angles), cfg.ray_range)
-        for offset in self._ray_origins:
+        beams = np.full(len(cfg.ray_angles), cfg.ray_range)
+        for offset, beam_of_ray, chassis_directions in self._ray_sets:
             origin = base + rotation @ offset
-            for i, angle in enumerate(cfg.ray_angles):
-                direction = rotation @ np.array([np.cos(angle), np.sin(angle), 0.0])
-                ranges[i] = min(ranges[i], self._cast(origin, direction, chassis))
-        return ranges
+            directions = chassis_directions @ rotation.T  # (rays, 3), world frame
+            count = len(directions)
+            geoms, distances = np.zeros(count, dtype=np.int32), np.zeros(count)
+            mujoco.mj_multiRay(self.world.model, data, origin, directions.ravel(), self._ray_groups, 1, chassis,
+                               geoms, distances, None, count, cfg.ray_range)
+            hit = geoms >= 0
+            reading = np.where(hit & (distances <= cfg.ray_range), distances, cfg.ray_range)
+            for ray in np.flatnonzero(hit & self._own_geoms[np.maximum(geoms, 0)]):  # a wheel in the way: look past it
+                reading[ray] = self._cast(origin, directions[ray], chassis)
+            np.minimum.at(beams, beam_of_ray, reading)
+        return beams
 
     def _cast(self, origin: np.ndarray, direction: np.ndarray, chassis: int) -> float:
         """Distance (m) along a unit ``direction`` to the first solid thing that is not the ego
@@ -211,3 +231,18 @@ class SensorRig:
             if camera is not None:
                 camera.close()
         self._camera = self._gray = None
+
+
+def beam_rays(angles: tuple[float, ...], width: float) -> tuple[np.ndarray, np.ndarray]:
+    """The rays of beams pointing at ``angles`` (rad, + = left), each ``width`` rad wide: one ray per
+    beam for width 0, else rays evenly across it at most :data:`BEAM_RAY_SPACING` apart, ends included.
+
+    Returns ``(beam_of_ray, directions)``: each ray's beam index, shape (rays,), and its unit
+    direction in the chassis frame, shape (rays, 3).
+    """
+    per_beam = 1 if width == 0.0 else int(np.ceil(width / BEAM_RAY_SPACING)) + 1
+    offsets = np.linspace(-0.5 * width, 0.5 * width, per_beam) if per_beam > 1 else np.zeros(1)
+    ray_angles = (np.asarray(angles, dtype=float)[:, None] + offsets[None, :]).ravel()
+    beam_of_ray = np.repeat(np.arange(len(angles)), per_beam)
+    directions = np.column_stack([np.cos(ray_angles), np.sin(ray_angles), np.zeros(len(ray_angles))])
+    return beam_of_ray, directions

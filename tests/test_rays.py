@@ -12,6 +12,7 @@ import pytest
 from agents.learner.policies import load_actor
 from agents.registry import REGISTRY
 from mjdrive.roads import make_town
+from mjdrive.sensors import BEAM_RAY_SPACING, beam_rays
 from mjdrive.tasks import RayConfig, make_task
 from mjdrive.tasks.base import COMPLETED, RUNNING
 from mjdrive.tasks.rays import KEEP, OBSERVATION_KEY, RayTask
@@ -220,3 +221,78 @@ def test_more_beams_see_a_cone_beside_the_path_that_seed_001s_three_pass():
 def test_beam_angles_outside_the_range_or_repeated_are_refused_naming_the_field(angles):
     with pytest.raises(ValueError, match="RayConfig.ray_angles"):
         RayConfig(ray_angles=angles).validate()
+
+
+def test_the_heading_lead_input_reads_the_command_the_actions_turn():
+    task = make_task("rays", replace(ROUTE, observe_lead=True))
+    try:
+        task.reset(0)
+        spec = task.observation_specs[OBSERVATION_KEY]
+        assert spec.names[-1] == "heading_lead" and spec.high[-1] == pytest.approx(np.radians(60.0))
+        place(task, 100.0, -1.75, 0.0)  # heading east along the south street's lane
+        assert task.observe()[OBSERVATION_KEY][-1] == pytest.approx(0.0, abs=1e-6)
+        task.apply(2)  # LEFT: the command leads the heading by 20 degrees before the car turns
+        assert task.observe()[OBSERVATION_KEY][-1] == pytest.approx(np.radians(20.0), abs=1e-4)
+        leads = []
+        for _ in range(3):  # keeping the command, the car turns onto it and the lead falls towards 0
+            task.step(KEEP)
+            yaw = task.world.car.pose(task.world.data)[2]
+            leads.append(float(task.observe()[OBSERVATION_KEY][-1]))
+            assert leads[-1] == pytest.approx(np.radians(20.0) - yaw, abs=1e-4)
+        assert 0.0 <= leads[-1] < leads[0] < np.radians(20.0)
+    finally:
+        task.close()
+
+
+@pytest.mark.parametrize("yaw, turn", [(0.0, KEEP), (-0.5, 2), (0.5, 1)])  # 2: LEFT, 1: RIGHT
+def test_the_guide_reward_pays_the_turn_towards_the_route_ahead(yaw, turn):
+    task = make_task("rays", replace(ROUTE, guide_reward=0.3))
+    try:
+        task.reset(0)
+        place(task, 100.0, -1.75, yaw)  # on the south street; the route runs on east to (2, 0), then north
+        task._update_route()
+        assert task.guide_action() == turn
+        for action in (KEEP, 1, 2):
+            place(task, 100.0, -1.75, yaw)
+            task._update_route()
+            result = task.step(action)
+            assert result.reward_terms["guide"] == pytest.approx(0.3 if action == turn else 0.0)
+            assert result.info["guide_action"] == turn
+    finally:
+        task.close()
+
+
+def test_a_wide_beam_sees_a_cone_in_the_cars_path_that_the_thin_beams_pass():
+    thin = make_task("rays", RayConfig(parked_cars=0, cones=1))
+    wide = make_task("rays", RayConfig(parked_cars=0, cones=1, beam_width=np.radians(10.0)))
+    try:
+        changes = []
+        for task in (thin, wide):
+            task.reset(0)
+            place(task, 100.0, -1.75, 0.0)  # heading east along the south street's lane
+            world = task.world
+            world.set_cone_positions(np.zeros((1, 2)), active=np.array([False]))
+            mujoco.mj_forward(world.model, world.data)
+            clear = task.observe()[OBSERVATION_KEY][:3]  # the curbs, where the beams reach them
+            ahead, beside = 8.0, 0.5  # m: 3.6 degrees off the centre beam, within the car's 1.8 m path
+            world.set_cone_positions(np.array([[100.0 + world.ego_front + ahead, -1.75 + beside]]))
+            mujoco.mj_forward(world.model, world.data)
+            changes.append((clear, task.observe()[OBSERVATION_KEY][:3]))
+        (thin_clear, thin_seen), (wide_clear, wide_seen) = changes
+        assert np.array_equal(thin_seen, thin_clear)  # the thin lines at 0 and +-30 degrees pass the cone
+        assert wide_clear[0] == 20.0 and ahead - 0.5 < wide_seen[0] < ahead + 0.1  # the wide centre beam (-5 to +5 degrees) sees it
+        assert np.array_equal(wide_seen[1:], wide_clear[1:])  # the side beams (25 to 35 degrees) do not
+    finally:
+        thin.close()
+        wide.close()
+
+
+def test_beam_rays_span_each_beam_at_most_a_degree_apart():
+    beam_of_ray, directions = beam_rays((0.0, 0.5), np.radians(30.0))
+    angles = np.arctan2(directions[:, 1], directions[:, 0])
+    for beam, centre in enumerate((0.0, 0.5)):
+        mine = np.sort(angles[beam_of_ray == beam])
+        assert mine[0] == pytest.approx(centre - np.radians(15.0)) and mine[-1] == pytest.approx(centre + np.radians(15.0))
+        assert np.diff(mine).max() <= BEAM_RAY_SPACING + 1e-12 and BEAM_RAY_SPACING <= np.radians(1.0)
+    single, one = beam_rays((0.0, 0.5), 0.0)
+    assert list(single) == [0, 1] and np.allclose(np.arctan2(one[:, 1], one[:, 0]), (0.0, 0.5))

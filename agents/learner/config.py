@@ -344,6 +344,20 @@ HIGHWAY_CONFIGS: dict[str, tuple[str, ...]] = {
 HIGHWAY_CONFIGS["table3_select_sync500"] = (*HIGHWAY_CONFIGS["table3_select"], "dqn.target_update_interval=500")
 
 
+# Named ray configurations (mjdrive train rays overrides; scripts/rays_seeds.py): seed001 is seed 001's
+# agent and inputs; route guides by the shortest street route (its bearing 12 m on, its length, progress
+# judged along it); _lead also observes the heading command's lead over the car's heading (the state the
+# actions turn); _guide pays 0.1 per decision turning as the route guide does (as much as a decision's
+# progress); _beam10 makes each of the three beams 10 degrees wide (rays a degree apart at body height).
+RAY_CONFIGS: dict[str, tuple[str, ...]] = {
+    "seed001": (),
+    "route": ("task.guidance=route", "task.progress=route"),
+}
+RAY_CONFIGS["route_lead"] = (*RAY_CONFIGS["route"], "task.observe_lead=true")
+RAY_CONFIGS["route_lead_guide"] = (*RAY_CONFIGS["route_lead"], "task.guide_reward=0.1")
+RAY_CONFIGS["route_lead_guide_beam10"] = (*RAY_CONFIGS["route_lead_guide"], "task.beam_width=0.1745")
+
+
 @dataclass(frozen=True)
 class RayTrainConfig(TrainConfig):
     """Training seed 001's destination seeker with its agent's values: a 30-unit hidden

@@ -34,6 +34,24 @@ Options beyond seed 001 (its behaviour is the default):
   degrees apart) see an obstacle beside the path that three beams 30 degrees apart pass;
   the observation holds one range per beam, named by its angle (``ray_+15deg``), in the
   order given. A sensor seed 001's car does not have.
+* ``beam_width`` (rad, 0 by default: thin beams): each beam as wide as a proximity
+  sensor's cone, reading the nearest thing among rays a degree apart across it at
+  ``ray_height`` (the curb ray stays thin: wide, it would read the curb beside the
+  lane). A thin beam sees only what lies on its line, so beyond a few metres the car's
+  own path (1.8 m wide) is watched by the centre beam's line alone and a cone half a
+  metre beside it is passed unseen; ``task.beam_width=0.1745`` (10 degrees) covers the
+  path from 10 m on (a wider beam reads the poles and trees beside the street as if
+  they stood in it: 30 degrees sees them 13 m ahead).
+* ``observe_lead=True``: the observation also holds ``heading_lead``, the heading
+  command's lead over the car's heading (rad, + = left, within +-``max_heading_lead``).
+  The actions turn that command, so without it the same beams and bearing follow
+  from commands up to 120 degrees apart: the policy cannot tell a car about to turn
+  from one about to go straight. Seed 001's observation lacks it.
+* ``guide_reward``: paid for each decision whose action is the route guide's: the
+  turn that brings the heading command nearest the bearing to the route's look-ahead
+  point (``route_ahead`` m along the shortest street route), as a navigation system's
+  driver would turn. The guide does not see obstacles; the hit reward teaches those. It
+  shapes the reward as the junction pixel task's guide does (seed 000's r(s, pi_sub(s))).
 * ``start="far_corner"``: the car starts by the far corner (node (3, 3), heading
   west along the north street) and the destination is ``goal`` mirrored through
   the town's centre (node (0, 0) by default): the corner start's trip the other way.
@@ -130,6 +148,7 @@ class RayConfig:
     obstacle_clearance: float = 25.0    # m kept free around the start
     ray_range: float = 20.0             # m a beam reads when it hits nothing
     ray_angles: tuple[float, ...] = SEED_001_BEAMS  # rad from the heading, + = left, one per beam
+    beam_width: float = 0.0             # rad: each beam's full width (0: one thin ray)
     ray_height: float = 0.5             # m: car bodies and cones
     curb_ray_height: float = 0.1        # m: below the curbs' 0.15 m
     max_distance: float = 400.0         # m: the distance input's upper bound
@@ -138,6 +157,8 @@ class RayConfig:
     route_ahead: float = 12.0           # m along the route of the point route_bearing points to
     max_route_distance: float = 600.0   # m: the route distance input's upper bound
     progress: str = "straight"          # closer/farther by the "straight" (seed 001) or "route" distance
+    observe_lead: bool = False          # add heading_lead, the heading command's lead (rad) over the car's heading
+    guide_reward: float = 0.0           # per decision turning as the route guide does (see the module docstring)
     goal_range: tuple[float, float] = (0.0, 0.0)  # m of route from the start to a drawn goal; (0, 0): goal
     round_trip: bool = False            # on reaching the destination, head back to the start's corner
     scenery_seed: int = 0
@@ -145,7 +166,7 @@ class RayConfig:
     speed_control: FollowerConfig = field(default_factory=FollowerConfig)
 
     def validate(self) -> None:
-        for name in ("hit_reward", "goal_reward", "closer_reward", "farther_reward", "edge_reward"):
+        for name in ("hit_reward", "goal_reward", "closer_reward", "farther_reward", "edge_reward", "guide_reward"):
             check_range(f"RayConfig.{name}", getattr(self, name), -1e3, 1e3)
         check_range("RayConfig.turn", self.turn, 0.01, np.pi / 2, "rad")
         check_range("RayConfig.speed", self.speed, 0.5, 20.0, "m/s")
@@ -162,6 +183,7 @@ class RayConfig:
                 or len(set(beam_names(angles))) != len(angles)):
             raise ValueError(f"RayConfig.ray_angles must be 1 to 16 beam angles in [-pi/2, pi/2] rad (+ = left), "
                              f"at least a degree apart and with distinct whole-degree names, got {angles!r}")
+        check_range("RayConfig.beam_width", self.beam_width, 0.0, np.pi / 2, "rad")
         check_range("RayConfig.ray_height", self.ray_height, 0.2, 1.5, "m")
         check_range("RayConfig.curb_ray_height", self.curb_ray_height, 0.02, 0.14, "m")
         check_range("RayConfig.route_ahead", self.route_ahead, 0.0, 100.0, "m")
@@ -228,7 +250,7 @@ class RayTask(TaskBase):
     name = "rays"
     observation_key = OBSERVATION_KEY
     policy_keys = (OBSERVATION_KEY,)
-    info_keys = ("reason", "distance", "x", "y", "min_ray", "turn", "route_distance", "legs")
+    info_keys = ("reason", "distance", "x", "y", "min_ray", "turn", "route_distance", "legs", "guide_action")
     num_actions = len(RAY_ACTIONS)
 
     def __init__(self, config: RayConfig | None = None):
@@ -241,7 +263,7 @@ class RayTask(TaskBase):
                                    scene_config=SceneConfig(seed=cfg.scenery_seed))
         self.rig = SensorRig(world, SensorConfig(ray_height=cfg.ray_height, ray_low_height=cfg.curb_ray_height,
                                                  ray_level=True, ray_range=cfg.ray_range,
-                                                 ray_angles=tuple(cfg.ray_angles)))
+                                                 ray_angles=tuple(cfg.ray_angles), beam_width=cfg.beam_width))
         self.speed_pid = SpeedPID(cfg.speed_control)
         self.controls_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
         self.max_decisions = cfg.max_decisions
@@ -262,6 +284,7 @@ class RayTask(TaskBase):
         self._reached = self._closer = False
         self.legs = 0
         self._turn = 0.0
+        self._action = self._guide_action = KEEP
         self._hit = self._off_road = False
         self._off_map = False
         self._x = self._y = 0.0  # m: the car's position when the decision was judged
@@ -272,7 +295,8 @@ class RayTask(TaskBase):
         r = config.ray_range
         bounds = {"bearing": (-np.pi, np.pi), "distance": (0.0, config.max_distance),
                   "route_bearing": (-np.pi, np.pi), "route_distance": (0.0, config.max_route_distance)}
-        names = GUIDANCE_NAMES[config.guidance]
+        bounds["heading_lead"] = (-float(config.max_heading_lead), float(config.max_heading_lead))
+        names = GUIDANCE_NAMES[config.guidance] + (("heading_lead",) if config.observe_lead else ())
         beams = beam_names(config.ray_angles)
         return {OBSERVATION_KEY: ObservationSpec((*beams, *names),
                                                  (*(0.0 for _ in beams), *(bounds[n][0] for n in names)),
@@ -357,6 +381,8 @@ class RayTask(TaskBase):
     # --- one decision: turn the heading command (KEEP, RIGHT, LEFT) and drive ----------
 
     def apply(self, action: int) -> None:
+        self._guide_action = self.guide_action()
+        self._action = action
         self._turn = _TURN[action]
         self._heading_command += self._turn * self.config.turn
         self._hit = self._off_road = False
@@ -413,11 +439,24 @@ class RayTask(TaskBase):
             "goal": cfg.goal_reward * float(self._reached and not hit),
             "progress": cfg.closer_reward if self._closer else cfg.farther_reward,
             "edge": cfg.edge_reward * float(not self._inside(self._x, self._y, cfg.edge_margin)),
+            "guide": cfg.guide_reward * float(self._action == self._guide_action),
         })
 
     def info(self) -> dict[str, float]:
         return {"distance": self._distance, "x": float(self._x), "y": float(self._y), "min_ray": self._min_ray,
-                "turn": self._turn, "route_distance": self._route_distance, "legs": float(self.legs)}
+                "turn": self._turn, "route_distance": self._route_distance, "legs": float(self.legs),
+                "guide_action": float(self._guide_action)}
+
+    def guide_action(self) -> int:
+        """The route guide's action now: the turn (KEEP, RIGHT or LEFT) whose heading command, clamped
+        as :meth:`controls` clamps it, lies nearest the bearing to the route's look-ahead point."""
+        cfg = self.config
+        x, y, yaw = self.world.car.pose(self.world.data)
+        wanted = np.arctan2(self._route_point[1] - y, self._route_point[0] - x)
+        lead = wrap_angle(self._heading_command - yaw)
+        errors = [abs(wrap_angle(yaw + np.clip(lead + _TURN[a] * cfg.turn, -cfg.max_heading_lead, cfg.max_heading_lead)
+                                 - wanted)) for a in (KEEP, RIGHT, LEFT)]
+        return (KEEP, RIGHT, LEFT)[int(np.argmin(errors))]  # ties keep the heading
 
     # --- control and sensing ------------------------------------------------------------
 
@@ -450,7 +489,8 @@ class RayTask(TaskBase):
 
     def observe(self) -> dict[str, np.ndarray]:
         """The beams' ranges (m, one per ``ray_angles``), the bearing (rad, + = left) and the distance (m) to the destination
-        (or to the route's look-ahead point and along the route, see ``config.guidance``)."""
+        (or to the route's look-ahead point and along the route, see ``config.guidance``), and with
+        ``config.observe_lead`` the heading command's lead over the car's heading (rad, + = left)."""
         world = self.world
         x, y, yaw = world.car.pose(world.data)
         dx, dy = self.goal - np.array([x, y])
@@ -461,6 +501,7 @@ class RayTask(TaskBase):
         if self.config.guidance != "bearing":
             point, values["route_distance"] = self._route_point, self._route_distance
             values["route_bearing"] = float(wrap_angle(np.arctan2(point[1] - y, point[0] - x) - yaw))
+        values["heading_lead"] = float(wrap_angle(self._heading_command - yaw))
         observation = observation_vector(self.observation_specs[OBSERVATION_KEY], values)
         self._min_ray = float(observation[:len(beams)].min())
         return {OBSERVATION_KEY: observation}
