@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from agents.learner.policies import load_actor
+from agents.learner.policies import POLICY_DIR, load_actor
 from agents.registry import REGISTRY
 from mjdrive.roads import make_town
 from mjdrive.sensors import BEAM_RAY_SPACING, beam_rays
@@ -100,8 +100,8 @@ def test_observation_names_say_the_guidance():
         RayConfig(guidance="gps").validate()
     with pytest.raises(ValueError, match="RayConfig.progress"):
         RayConfig(progress="manhattan").validate()
-    # The shipped policy was trained with the straight-line bearing, and still loads as such.
-    _, policy = load_actor(REGISTRY["rays"].shipped, "rays")
+    # Seed 001's policy (issue 7) was trained with the straight-line bearing, and still loads as such.
+    _, policy = load_actor(POLICY_DIR / "rays_dqn_seed0.pt", "rays")
     assert policy.observation_names[3:] == ["bearing", "distance"]
 
 
@@ -188,8 +188,9 @@ def test_an_evaluation_runs_from_the_far_corner_on_request_and_refuses_to_change
     far = load_policy(record, argparse.Namespace(random=False, checkpoint=None,
                                                  task_overrides=["task.start=far_corner"]))
     assert far.config.start == "far_corner" and far.config.guidance == shipped.config.guidance
-    with pytest.raises(ValueError, match="changes the inputs"):  # the shipped policy reads the straight bearing
-        load_policy(record, argparse.Namespace(random=False, checkpoint=None, task_overrides=["task.guidance=route"]))
+    assert shipped.config.guidance != "both"
+    with pytest.raises(ValueError, match="changes the inputs"):  # the shipped policy reads one guidance, not both
+        load_policy(record, argparse.Namespace(random=False, checkpoint=None, task_overrides=["task.guidance=both"]))
     with pytest.raises(ValueError, match="task.KEY=VALUE"):
         load_policy(record, argparse.Namespace(random=False, checkpoint=None, task_overrides=["dqn.lr=1"]))
 

@@ -222,20 +222,20 @@ def test_the_ray_actor_has_seed_001s_30_unit_layer():
         env.close()
 
 
-@pytest.mark.parametrize("task, algo, name, overrides", [
-    ("pixels", "ddqn", "pixels_masks64_ddqn_seed0.pt", PIXEL_CONFIGS["masks64"]),  # issue 15's configuration
+@pytest.mark.parametrize("task, algo, seed, name, overrides", [
+    ("pixels", "ddqn", 0, "pixels_masks64_ddqn_seed0.pt", PIXEL_CONFIGS["masks64"]),  # issue 15's configuration
     # Made when RayConfig.goal was written (3, 3); (-1, -1), today's default, is the same far corner.
-    ("rays", "dqn", "rays_dqn_seed0.pt", ("task.goal=[3,3]",)),
+    ("rays", "dqn", 0, "rays_dqn_seed0.pt", ("task.goal=[3,3]",)),
 ])
-def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo, name, overrides):
+def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo, seed, name, overrides):
     from agents.learner.policies import task_config_of
     from agents.registry import record
 
     path = record(task).shipped
     assert path.name == name
     actor, policy = load_actor(path, task)
-    assert (policy.task, policy.algo, policy.seed) == (task, algo, 0)  # as the file is named
-    assert policy.command.startswith(f"mjdrive train {task} --algo {algo} --seed 0")
+    assert (policy.task, policy.algo, policy.seed) == (task, algo, seed)  # as the file is named
+    assert policy.command.startswith(f"mjdrive train {task} --algo {algo} --seed {seed}")
     config = train_config(task, parse_overrides(list(overrides)))
     assert flatten(task_config_of(policy)) == flatten(config.task)  # today's task with the named overrides made it
     assert policy.config["dqn.network"] == config.dqn.network and policy.hidden == list(config.dqn.hidden)
@@ -245,7 +245,8 @@ def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo, name, o
         images = torch.randint(0, 256, (4, *shape), dtype=torch.uint8)
         td = actor(TensorDict({PIXELS: images, SPEED_KEY: 10 * torch.rand(4, 1)}, [4]))
     else:
-        td = actor(TensorDict({policy.observation_key: torch.rand(4, 5) * 20}, [4]))
+        inputs = len(policy.observation_names)
+        td = actor(TensorDict({policy.observation_key: torch.rand(4, inputs) * 20}, [4]))
     assert td["action"].max() < policy.num_actions
 
 
