@@ -10,7 +10,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 import mjdrive  # noqa: F401
 from agents.learner.checkpoints import CheckpointError, PolicyFile
-from agents.learner.config import PIXEL_CONFIGS
+from agents.learner.config import PIXEL_CONFIGS, RAY_CONFIGS
 from agents.learner.dqn import SoftmaxSampling, make_actor, make_buffer
 from agents.learner.networks import RandomShift, build_q_network, joined_vector_spec
 from agents.learner.policies import POLICY_DIR, actor_from_policy, load_actor, task_config_of
@@ -224,8 +224,7 @@ def test_the_ray_actor_has_seed_001s_30_unit_layer():
 
 @pytest.mark.parametrize("task, algo, seed, name, overrides", [
     ("pixels", "ddqn", 0, "pixels_masks64_ddqn_seed0.pt", PIXEL_CONFIGS["masks64"]),  # issue 15's configuration
-    # Made when RayConfig.goal was written (3, 3); (-1, -1), today's default, is the same far corner.
-    ("rays", "dqn", 0, "rays_dqn_seed0.pt", ("task.goal=[3,3]",)),
+    ("rays", "dqn", 0, "rays_route_lead_guide_dqn_seed0.pt", RAY_CONFIGS["route_lead_guide"]),  # its best.pt
 ])
 def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo, seed, name, overrides):
     from agents.learner.policies import task_config_of

@@ -356,6 +356,9 @@ RAY_CONFIGS: dict[str, tuple[str, ...]] = {
 RAY_CONFIGS["route_lead"] = (*RAY_CONFIGS["route"], "task.observe_lead=true")
 RAY_CONFIGS["route_lead_guide"] = (*RAY_CONFIGS["route_lead"], "task.guide_reward=0.1")
 RAY_CONFIGS["route_lead_guide_beam10"] = (*RAY_CONFIGS["route_lead_guide"], "task.beam_width=0.1745")
+# Seed 001's agent has no target network (a hard update every gradient step), which makes Double DQN
+# the same algorithm as DQN (the same runs to the last digit); _sync500 lets the target lag 500 steps.
+RAY_CONFIGS["route_lead_guide_sync500"] = (*RAY_CONFIGS["route_lead_guide"], "dqn.target_update_interval=500")
 
 
 @dataclass(frozen=True)
