@@ -1,9 +1,12 @@
 """Seed 003's task learns from the camera: a short fixed-seed pixel run beats random steering.
 
 The run is ``PIXEL_CONFIGS["quick40"]`` (road, lane-marking and obstacle masks at 40 x 40,
-5 Hz decisions, empty streets, 6000 decisions: about a minute on one core) without its
-in-training evaluations. The longer runs of docs/results.md, among traffic, are in
-scripts/pixels_dqn_ddqn.py.
+5 Hz decisions, empty streets, 6000 decisions: under two minutes on one core), and the policy
+tested is its best.pt, the best of its three in-training evaluations (episodes of its own
+seeds, not the test's). Its last policy is a coin toss: a short DQN run swings between
+evaluations, and the sums of another CPU's kernels draw another run (the last policy passed
+where this test was written; on an AMD EPYC it reached 7 of 10 route ends, 1.33 m from the lane
+centre on average, and the same run's best.pt 10 of 10, 0.49 m). The longer runs of docs/results.md, among traffic, are in scripts/pixels_dqn_ddqn.py.
 """
 
 import mjdrive  # noqa: F401
@@ -19,9 +22,9 @@ EVALUATION_SEED = 4321  # the test's own episodes; no training run or document u
 
 
 def test_a_short_pixel_run_reaches_the_route_end_where_random_steering_departs(tmp_path):
-    overrides = {**parse_overrides(list(PIXEL_CONFIGS["quick40"])), "run.eval_interval": "100000"}
-    result = train("pixels", "dqn", 0, tmp_path / "run", overrides, progress=False)
-    trained = Policy.load("pixels", tmp_path / "run" / "policy.pt")
+    result = train("pixels", "dqn", 0, tmp_path / "run", parse_overrides(list(PIXEL_CONFIGS["quick40"])),
+                   progress=False)
+    trained = Policy.load("pixels", tmp_path / "run" / "best.pt")
     assert trained.config.image == "masks" and result.frames >= 6000
 
     def evaluate(policy: Policy):
