@@ -23,19 +23,16 @@ from __future__ import annotations
 
 import argparse
 import json
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.evaluation.episodes import EVAL_SEED, eval_seed_suffix, summarise
+from agents.evaluation.episodes import eval_seed_suffix, summarise
 from agents.evaluation.highway import PAPER, density_sweep
 from agents.evaluation.report import mean_and_spread, plot_collision_rate, plot_density, runs_name
-from agents.evaluation.workers import process_pool
-from agents.learner.checkpoints import load_state
 from agents.learner.config import HIGHWAY_CONFIGS
-from agents.learner.experiments import train_run
+from agents.learner.experiments import POLICY_FILES, evaluate_all, run_table, sweep_arguments, train_all, train_run
 from agents.learner.policies import Policy
 from agents.registry import record
 from mjdrive.files import write_text_atomically
@@ -54,7 +51,6 @@ def train(config: str, algo: str, seed: int) -> None:
     train_run("highway", algo, seed, run_dir(config, algo, seed), list(HIGHWAY_CONFIGS[config]))
 
 
-POLICY_FILES = {"last": "policy.pt", "best": "best.pt"}
 
 
 def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int, which: str = "last") -> dict:
@@ -79,26 +75,12 @@ def evaluate(config: str, algo: str, seed: int, episodes: int, eval_seed: int, w
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--configs", nargs="+", choices=sorted(HIGHWAY_CONFIGS), default=["table3"])
-    parser.add_argument("--algos", nargs="+", choices=("dqn", "ddqn"), default=["dqn", "ddqn"])
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--eval-seed", type=int, default=EVAL_SEED,
-                        help=f"the seed the evaluation episodes are drawn from (default {EVAL_SEED})")
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--policy", choices=sorted(POLICY_FILES), default="last",
-                        help="each run's final policy, or the one of its best evaluation in training")
-    parser.add_argument("--plots", default="docs/images/results", help="folder for the PNG plots")
+    sweep_arguments(parser, HIGHWAY_CONFIGS, ["table3"], episodes=100)
     args = parser.parse_args()
     RUNS.mkdir(exist_ok=True)
     jobs = [(c, a, s) for c in args.configs for s in args.seeds for a in args.algos]
-    with ThreadPoolExecutor(args.jobs) as pool:  # each job is a training process
-        list(pool.map(lambda job: train(*job), jobs))
-    # Evaluations run in worker processes: in threads they would share one interpreter lock.
-    with process_pool(args.jobs) as pool:
-        results = pool.map(evaluate, *zip(*jobs), [args.episodes] * len(jobs), [args.eval_seed] * len(jobs),
-                           [args.policy] * len(jobs))
-        scores = dict(zip(jobs, results))
+    train_all(train, jobs, args.jobs)
+    scores = evaluate_all(evaluate, jobs, args.jobs, args.episodes, args.eval_seed, args.policy)
     print(f"{args.policy} policies ({POLICY_FILES[args.policy]}); "
           f"{args.episodes} episodes per density from seed {args.eval_seed}, the same for every policy; "
           f"mean ± sample standard deviation over {len(args.seeds)} seeds")
@@ -133,13 +115,7 @@ def main() -> None:
                         "highway: collision rate over training")
     print(f"\nplots        {plots / f'highway_density{suffix}.png'}, {training}")
     print()
-    print("| run | command | frames | training time (s) |")
-    print("|---|---|---|---|")
-    for job in jobs:
-        command = json.loads((run_dir(*job) / "config.json").read_text())["command"]
-        counters = load_state(run_dir(*job) / "state.pt")["counters"]
-        print(f"| {' '.join(map(str, job))} | `{command}` | {counters['frames']} | {counters['seconds']:.0f} |")
-
+    print("\n".join(run_table(jobs, run_dir)))
 
 if __name__ == "__main__":
     main()

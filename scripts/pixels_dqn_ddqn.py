@@ -38,7 +38,6 @@ import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
 from agents.evaluation.episodes import (
-    EVAL_SEED,
     Summary,
     episode_seeds,
     eval_seed_suffix,
@@ -50,7 +49,7 @@ from agents.evaluation.report import mean_and_spread, plot_collision_rate, plot_
 from agents.evaluation.workers import process_pool
 from agents.learner.checkpoints import load_policy_file
 from agents.learner.config import PIXEL_CONFIGS, PIXEL_STAGES
-from agents.learner.experiments import train_run
+from agents.learner.experiments import sweep_arguments, train_run
 from agents.learner.policies import Policy
 from agents.registry import record, train_config
 from mjdrive.configs import override, parse_overrides
@@ -169,16 +168,7 @@ def training_seconds(config: str, algo: str, seed: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--configs", nargs="+", choices=sorted(CONFIGS), default=["seed003"])
-    parser.add_argument("--algos", nargs="+", choices=("dqn", "ddqn"), default=["dqn", "ddqn"])
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--eval-seed", type=int, default=EVAL_SEED,
-                        help="the seed the evaluation episodes are drawn from (default %(default)s)")
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--policy", choices=("last", "best"), default="last",
-                        help="each run's final policy, or the one of its best evaluation in training")
-    parser.add_argument("--plots", default="docs/images/results", help="folder for the PNG plots")
+    sweep_arguments(parser, CONFIGS, ["seed003"], episodes=20)
     parser.add_argument("task_overrides", nargs="*", metavar="task.key=value",
                         help="change the task config the evaluations run in (e.g. task.random_start=false)")
     args = parser.parse_args()

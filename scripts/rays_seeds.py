@@ -12,7 +12,7 @@ their mean length, as mean ± sample standard deviation over seeds, each seed in
 the training time of each run, and plots the learning curves (mean and range over seeds).
 Rerun with:
 
-    python scripts/rays_seeds.py [--configs route_lead_guide_beam10] [--algos dqn ddqn] [--seeds 0 1 2]
+    python scripts/rays_seeds.py [--configs route_lead_guide] [--algos dqn ddqn] [--seeds 0 1 2]
         [--episodes 50] [--eval-seed 2024] [--starts corner far_corner] [--jobs 2] [--policy last|best]
 
 ``--policy best`` evaluates each run's best.pt (the best of its in-training evaluations, whose
@@ -24,25 +24,22 @@ from __future__ import annotations
 
 import argparse
 import json
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.evaluation.episodes import EVAL_SEED, episode_seeds, eval_seed_suffix, run_episodes, summarise
+from agents.evaluation.episodes import episode_seeds, eval_seed_suffix, run_episodes, summarise
 from agents.evaluation.report import mean_and_spread, plot_seed_spread
-from agents.evaluation.workers import EpisodeJob, process_pool
-from agents.learner.checkpoints import load_state
+from agents.evaluation.workers import EpisodeJob
 from agents.learner.config import RAY_CONFIGS
-from agents.learner.experiments import train_run
+from agents.learner.experiments import POLICY_FILES, evaluate_all, run_table, sweep_arguments, train_all, train_run
 from agents.learner.policies import Policy
 from agents.registry import record
 from mjdrive.files import write_text_atomically
 
 RUNS = Path("runs")
-POLICY_FILES = {"last": "policy.pt", "best": "best.pt"}
 STARTS = ("corner", "far_corner")
 MEASURES = (("success", "reached the destination"), ("collisions", "collisions"),
             ("departures", "left the road"))
@@ -79,28 +76,14 @@ def evaluate(config: str, algo: str, seed: int, start: str, episodes: int, eval_
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--configs", nargs="+", choices=sorted(RAY_CONFIGS), default=["route_lead_guide_beam10"])
-    parser.add_argument("--algos", nargs="+", choices=("dqn", "ddqn"), default=["dqn", "ddqn"])
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--episodes", type=int, default=50)
-    parser.add_argument("--eval-seed", type=int, default=EVAL_SEED,
-                        help=f"the seed the evaluation episodes are drawn from (default {EVAL_SEED})")
+    sweep_arguments(parser, RAY_CONFIGS, ["route_lead_guide"], episodes=50)
     parser.add_argument("--starts", nargs="+", choices=STARTS, default=list(STARTS))
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--policy", choices=sorted(POLICY_FILES), default="last",
-                        help="each run's final policy, or the one of its best evaluation in training")
-    parser.add_argument("--plots", default="docs/images/results", help="folder for the PNG plots")
     args = parser.parse_args()
     RUNS.mkdir(exist_ok=True)
     runs = [(c, a, s) for c in args.configs for a in args.algos for s in args.seeds]
-    with ThreadPoolExecutor(args.jobs) as pool:  # each job is a training process
-        list(pool.map(lambda run: train(*run), runs))
+    train_all(train, runs, args.jobs)
     jobs = [(*run, start) for run in runs for start in args.starts]
-    # Evaluations run in worker processes: in threads they would share one interpreter lock.
-    with process_pool(args.jobs) as pool:
-        results = pool.map(evaluate, *zip(*jobs), [args.episodes] * len(jobs), [args.eval_seed] * len(jobs),
-                           [args.policy] * len(jobs))
-        scores = dict(zip(jobs, results))
+    scores = evaluate_all(evaluate, jobs, args.jobs, args.episodes, args.eval_seed, args.policy)
     print(f"{args.policy} policies ({POLICY_FILES[args.policy]}); {args.episodes} episodes per start from seed "
           f"{args.eval_seed}, the same for every policy; mean ± sample standard deviation over "
           f"{len(args.seeds)} seeds, each seed in brackets")
@@ -123,13 +106,8 @@ def main() -> None:
         plot_seed_spread(path, {algo: [run_dir(config, algo, s) for s in args.seeds] for algo in args.algos},
                          f"rays, {config}: return and in-training success over {len(args.seeds)} seeds")
         print(f"plot         {path}")
-    print("\n| run | command | frames | training time (s) |")
-    print("|---|---|---|---|")
-    for run in runs:
-        command = json.loads((run_dir(*run) / "config.json").read_text())["command"]
-        counters = load_state(run_dir(*run) / "state.pt")["counters"]
-        print(f"| {' '.join(map(str, run))} | `{command}` | {counters['frames']} | {counters['seconds']:.0f} |")
-
+    print()
+    print("\n".join(run_table(runs, run_dir)))
 
 if __name__ == "__main__":
     main()
