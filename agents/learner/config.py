@@ -359,6 +359,10 @@ RAY_CONFIGS["route_lead_guide_beam10"] = (*RAY_CONFIGS["route_lead_guide"], "tas
 # Seed 001's agent has no target network (a hard update every gradient step), which makes Double DQN
 # the same algorithm as DQN (the same runs to the last digit); _sync500 lets the target lag 500 steps.
 RAY_CONFIGS["route_lead_guide_sync500"] = (*RAY_CONFIGS["route_lead_guide"], "dqn.target_update_interval=500")
+# _egreedy explores epsilon-greedily (1.0 to 0.05 over 20000 decisions) in place of seed 001's
+# softmax(100 Q), which is all but greedy once actions' Q-values stand 0.05 apart (odds e^5).
+RAY_CONFIGS["route_lead_guide_egreedy"] = (*RAY_CONFIGS["route_lead_guide"], "dqn.exploration=egreedy",
+                                           "dqn.eps_init=1.0", "dqn.eps_end=0.05", "dqn.eps_decay_frames=20000")
 
 
 @dataclass(frozen=True)
