@@ -241,7 +241,7 @@ def beam_rays(angles: tuple[float, ...], width: float) -> tuple[np.ndarray, np.n
     direction in the chassis frame, shape (rays, 3).
     """
     per_beam = 1 if width == 0.0 else int(np.ceil(width / BEAM_RAY_SPACING)) + 1
-    offsets = np.linspace(-0.5 * width, 0.5 * width, per_beam) if per_beam > 1 else np.zeros(1)
+    offsets = np.linspace(-0.5 * width, 0.5 * width, per_beam)  # [0] for a thin beam
     ray_angles = (np.asarray(angles, dtype=float)[:, None] + offsets[None, :]).ravel()
     beam_of_ray = np.repeat(np.arange(len(angles)), per_beam)
     directions = np.column_stack([np.cos(ray_angles), np.sin(ray_angles), np.zeros(len(ray_angles))])

@@ -257,6 +257,7 @@ class RayTask(TaskBase):
         self.config = cfg = config or RayConfig()
         cfg.validate()
         self.observation_specs = self.policy_specs(cfg)
+        self._beam_names = beam_names(cfg.ray_angles)  # the observation's first entries, one per beam
         network = make_town(cfg.town)
         _check_input_bounds(cfg, network, network.street_graph)  # before the scene is compiled
         self.world = world = World(network, mocap_cars=cfg.parked_cars, cones=cfg.cones,
@@ -454,8 +455,7 @@ class RayTask(TaskBase):
         x, y, yaw = self.world.car.pose(self.world.data)
         wanted = np.arctan2(self._route_point[1] - y, self._route_point[0] - x)
         lead = wrap_angle(self._heading_command - yaw)
-        errors = [abs(wrap_angle(yaw + np.clip(lead + _TURN[a] * cfg.turn, -cfg.max_heading_lead, cfg.max_heading_lead)
-                                 - wanted)) for a in (KEEP, RIGHT, LEFT)]
+        errors = [abs(wrap_angle(yaw + self._clamped(lead + _TURN[a] * cfg.turn) - wanted)) for a in (KEEP, RIGHT, LEFT)]
         return (KEEP, RIGHT, LEFT)[int(np.argmin(errors))]  # ties keep the heading
 
     # --- control and sensing ------------------------------------------------------------
@@ -466,12 +466,16 @@ class RayTask(TaskBase):
         on and on cannot wind it up."""
         cfg, world = self.config, self.world
         yaw = float(world.car.pose(world.data)[2])
-        lead = float(np.clip(wrap_angle(self._heading_command - yaw), -cfg.max_heading_lead, cfg.max_heading_lead))
+        lead = self._clamped(wrap_angle(self._heading_command - yaw))
         self._heading_command = yaw + lead
         speed = world.car.speed(world.data)
         throttle, brake = self.speed_pid.pedals(cfg.speed, speed, world.control_period)
         steer = float(np.clip(-cfg.steer_gain * lead, -1.0, 1.0))  # CARLA: negative steers left
         return Controls(throttle=throttle, steer=steer, brake=brake)
+
+    def _clamped(self, lead: float) -> float:
+        """A heading command's lead over the car's heading (rad), held within ``max_heading_lead``."""
+        return float(np.clip(lead, -self.config.max_heading_lead, self.config.max_heading_lead))
 
     def _goal_distance(self) -> float:
         return float(np.linalg.norm(self.world.car.pose(self.world.data)[:2] - self.goal))
@@ -494,8 +498,7 @@ class RayTask(TaskBase):
         world = self.world
         x, y, yaw = world.car.pose(world.data)
         dx, dy = self.goal - np.array([x, y])
-        beams = beam_names(self.config.ray_angles)
-        values = dict(zip(beams, self.rig.rays(), strict=True))
+        values = dict(zip(self._beam_names, self.rig.rays(), strict=True))
         values["bearing"] = float(wrap_angle(np.arctan2(dy, dx) - yaw))
         values["distance"] = float(np.hypot(dx, dy))
         if self.config.guidance != "bearing":
@@ -503,5 +506,5 @@ class RayTask(TaskBase):
             values["route_bearing"] = float(wrap_angle(np.arctan2(point[1] - y, point[0] - x) - yaw))
         values["heading_lead"] = float(wrap_angle(self._heading_command - yaw))
         observation = observation_vector(self.observation_specs[OBSERVATION_KEY], values)
-        self._min_ray = float(observation[:len(beams)].min())
+        self._min_ray = float(observation[:len(self._beam_names)].min())
         return {OBSERVATION_KEY: observation}
