@@ -190,8 +190,9 @@ def rays_overlay(td, task, side: int):
     action = int(td.get("action")[0])
     observation = td.get("rays_observation")[0].numpy()
     beams = len(task.rig.config.ray_angles)
+    target = "route" if task.config.guidance == "route" else "goal"  # "both" holds the goal's pair first
     panel = rays_panel(observation[:beams], task.rig.config.ray_angles, task.config.ray_range,
-                       float(observation[beams]), float(observation[beams + 1]), side)
+                       float(observation[beams]), float(observation[beams + 1]), side, target)
     return "\n".join([_head(task), f"action: {RAY_ACTIONS[action]}", _q_values(td)]), panel
 
 

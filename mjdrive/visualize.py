@@ -116,25 +116,27 @@ def camera_input_panel(image: np.ndarray, channels: tuple[str, ...], side: int) 
 
 
 def rays_panel(ranges: np.ndarray, angles, max_range: float, bearing: float, distance: float,
-               side: int) -> np.ndarray:
+               side: int, target: str = "goal") -> np.ndarray:
     """A top-down sketch (side, side, 3) of what the ray policy reads: the car at the bottom
     centre facing up, its beams ``ranges`` (m) at ``angles`` (rad, + = left) out of
-    ``max_range``, and an arrow towards the destination at ``bearing`` (rad, + = left)."""
+    ``max_range``, and an arrow at ``bearing`` (rad, + = left) towards the ``target`` (the
+    label of the point ``distance`` m away: the goal, or the route ahead)."""
     panel = np.full((side, side, 3), 24, dtype=np.uint8)
     origin = np.array([side / 2, side * 0.85])
     scale = 0.75 * side / max_range  # pixels per metre
     cv2.rectangle(panel, tuple((origin + (-6, -4)).astype(int)), tuple((origin + (6, 18)).astype(int)),
                   (200, 40, 40), -1)
+    fine = len(ranges) > 16  # a scan: thin lines and small dots, so that neighbouring beams stay apart
     for r, a in zip(ranges, angles):
         end = origin + scale * r * np.array([-np.sin(a), -np.cos(a)])
         hit = r < max_range - 1e-3
         cv2.line(panel, tuple(origin.astype(int)), tuple(end.astype(int)),
-                 (255, 200, 0) if hit else (120, 120, 120), 2, cv2.LINE_AA)
+                 (255, 200, 0) if hit else (120, 120, 120), 1 if fine else 2, cv2.LINE_AA)
         if hit:
-            cv2.circle(panel, tuple(end.astype(int)), 4, (255, 80, 0), -1, cv2.LINE_AA)
+            cv2.circle(panel, tuple(end.astype(int)), 2 if fine else 4, (255, 80, 0), -1, cv2.LINE_AA)
     tip = origin + 0.35 * side * np.array([-np.sin(bearing), -np.cos(bearing)])
     cv2.arrowedLine(panel, tuple(origin.astype(int)), tuple(tip.astype(int)), (60, 220, 60), 2, cv2.LINE_AA,
                     tipLength=0.15)
     label(panel, "network input: rays")
-    label(panel, f"goal {distance:5.1f} m at {np.degrees(bearing):+4.0f} deg", row=1)
+    label(panel, f"{target} {distance:5.1f} m at {np.degrees(bearing):+4.0f} deg", row=1)
     return panel

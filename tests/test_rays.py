@@ -15,7 +15,8 @@ from mjdrive.roads import make_town
 from mjdrive.sensors import BEAM_RAY_SPACING, beam_rays
 from mjdrive.tasks import RayConfig, make_task
 from mjdrive.tasks.base import COMPLETED, RUNNING
-from mjdrive.tasks.rays import KEEP, OBSERVATION_KEY, RayTask
+from mjdrive.tasks.gap_follow import free_lengths, gap_heading
+from mjdrive.tasks.rays import KEEP, LEFT, OBSERVATION_KEY, RayTask, fan_angles
 
 ROUTE = RayConfig(parked_cars=0, cones=0, guidance="route", progress="route", goal=(2, 1))
 
@@ -297,3 +298,56 @@ def test_beam_rays_span_each_beam_at_most_a_degree_apart():
         assert np.diff(mine).max() <= BEAM_RAY_SPACING + 1e-12 and BEAM_RAY_SPACING <= np.radians(1.0)
     single, one = beam_rays((0.0, 0.5), 0.0)
     assert list(single) == [0, 1] and np.allclose(np.arctan2(one[:, 1], one[:, 0]), (0.0, 0.5))
+
+
+def test_following_the_gap_takes_the_free_heading_nearest_the_bearing():
+    angles = np.radians(np.arange(-90.0, 91.0, 3.0))
+    ranges = np.full(len(angles), 20.0)
+    headings = np.radians(np.arange(-60.0, 60.5, 2.0))
+    assert np.all(free_lengths(ranges, angles, headings, 20.0, 1.5) == 20.0)  # nothing read: all free
+    assert gap_heading(ranges, angles, np.radians(9.0), 20.0, 1.5, 10.0) == pytest.approx(np.radians(8.0))
+    ahead = int(np.argmin(np.abs(angles)))
+    ranges[ahead] = 6.0  # a thing 6 m straight ahead, 0.3 m right of the line
+    ranges[ahead - 1] = 6.0 / np.cos(angles[ahead - 1])
+    free = free_lengths(ranges, angles, headings, 20.0, 1.5)
+    assert free[np.argmin(np.abs(headings))] == pytest.approx(6.0)  # straight on meets it at 6 m
+    assert np.all(free[np.abs(np.sin(headings) * 6.0) > 1.5 + 0.4] == 20.0)  # headings passing it 1.9 m off
+    wanted = gap_heading(ranges, angles, 0.0, 20.0, 1.5, 10.0)
+    assert np.radians(14.0) <= wanted <= np.radians(30.0)  # the nearest free heading passes it on the left
+    ranges[:] = 5.0  # no heading free for 10 m: the freest one, towards the things read farthest
+    ranges[angles > np.radians(40.0)] = 8.0
+    assert gap_heading(ranges, angles, 0.0, 20.0, 1.5, 10.0) > np.radians(40.0)
+
+
+def test_the_gap_guide_turns_from_a_cone_in_the_cars_path_that_the_route_guide_drives_into():
+    scan = fan_angles(90.0, 3.0)
+    assert len(scan) == 61 and scan[0] == pytest.approx(-np.pi / 2) and scan[-1] == pytest.approx(np.pi / 2)
+    route = make_task("rays", replace(ROUTE, cones=1, ray_angles=scan, guide_reward=0.3))
+    gap = make_task("rays", replace(ROUTE, cones=1, ray_angles=scan, guide_reward=0.3, guide="gap"))
+    try:
+        for cone in (False, True):
+            guides = []
+            for task in (route, gap):
+                task.reset(0)
+                world = task.world
+                if cone:  # 5 m ahead of the bumper, 0.3 m right of the car's line
+                    world.set_cone_positions(np.array([[100.0 + world.ego_front + 5.0, -2.05]]))
+                else:
+                    world.set_cone_positions(np.zeros((1, 2)), active=np.array([False]))
+                place(task, 100.0, -1.75, 0.0)  # heading east along the south street's lane
+                mujoco.mj_forward(world.model, world.data)
+                task.observe()  # the beams' readings the gap guide turns by
+                guides.append(task.guide_action())
+            assert guides == ([KEEP, KEEP] if not cone else [KEEP, LEFT])
+        result = gap.step(LEFT)  # the cone still in its path: the gap guide's turn is paid
+        assert result.info["guide_action"] == LEFT and result.reward_terms["guide"] == pytest.approx(0.3)
+    finally:
+        route.close()
+        gap.close()
+
+
+@pytest.mark.parametrize("field, value", [("guide", "nearest"), ("gap_half_width", 0.1), ("gap_clearance", 25.0),
+                                          ("ray_angles", tuple(np.radians(np.arange(-91.0, 91.0, 1.0))))])
+def test_gap_guide_settings_outside_their_range_are_refused_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=f"RayConfig.{field}"):
+        replace(RayConfig(), **{field: value}).validate()

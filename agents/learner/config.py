@@ -29,6 +29,7 @@ from mjdrive.tasks import (
     PixelConfig,
     RayConfig,
 )
+from mjdrive.tasks.rays import fan_angles
 
 ALGORITHMS = ("dqn", "ddqn")
 
@@ -363,6 +364,20 @@ RAY_CONFIGS["route_lead_guide_sync500"] = (*RAY_CONFIGS["route_lead_guide"], "dq
 # softmax(100 Q), which is all but greedy once actions' Q-values stand 0.05 apart (odds e^5).
 RAY_CONFIGS["route_lead_guide_egreedy"] = (*RAY_CONFIGS["route_lead_guide"], "dqn.exploration=egreedy",
                                            "dqn.eps_init=1.0", "dqn.eps_end=0.05", "dqn.eps_decay_frames=20000")
+# scan61 reads 61 beams 3 degrees apart across +-90 degrees (a rangefinder's scan: seed 001's three thin
+# beams pass a cone half a metre beside the car's line, and a cone is 0.14 m across at the beams' height);
+# _gap pays guide_reward for turning as the gap-following rule on those beams does (the route's bearing,
+# or the free heading nearest it: mjdrive.tasks.gap_follow), which alone reaches 18 of 20 validation
+# destinations from each corner.
+SCAN61 = "task.ray_angles=" + ",".join(f"{angle:.6f}" for angle in fan_angles(90.0, 3.0))
+RAY_CONFIGS["scan61_route_lead"] = (*RAY_CONFIGS["route_lead"], SCAN61)
+RAY_CONFIGS["scan61_route_lead_gap"] = (*RAY_CONFIGS["scan61_route_lead"], "task.guide=gap", "task.guide_reward=0.1")
+RAY_CONFIGS["scan61_route_lead_gap05"] = (*RAY_CONFIGS["scan61_route_lead"], "task.guide=gap", "task.guide_reward=0.5")
+# _h256: two hidden layers of 256 in place of seed 001's one of 30 (the gap rule is a geometric function
+# of 61 ranges); _sync100: a target network synced every 100 gradient steps (so Double DQN differs from DQN).
+RAY_CONFIGS["scan61_route_lead_gap05_h256"] = (*RAY_CONFIGS["scan61_route_lead_gap05"], "dqn.hidden=256,256")
+RAY_CONFIGS["scan61_route_lead_gap05_h256_sync100"] = (*RAY_CONFIGS["scan61_route_lead_gap05_h256"],
+                                                        "dqn.target_update_interval=100")
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,8 @@ Options beyond seed 001 (its behaviour is the default):
   three by default. More beams (``task.ray_angles=0,0.2618,-0.2618,0.5236,-0.5236``: five, 15
   degrees apart) see an obstacle beside the path that three beams 30 degrees apart pass;
   the observation holds one range per beam, named by its angle (``ray_+15deg``), in the
-  order given. A sensor seed 001's car does not have.
+  order given; up to 181 beams (a scanning rangefinder, a lidar's one layer:
+  :func:`fan_angles`). A sensor seed 001's car does not have.
 * ``beam_width`` (rad, 0 by default: thin beams): each beam as wide as a proximity
   sensor's cone, reading the nearest thing among rays a degree apart across it at
   ``ray_height`` (the curb ray stays thin: wide, it would read the curb beside the
@@ -47,11 +48,16 @@ Options beyond seed 001 (its behaviour is the default):
   The actions turn that command, so without it the same beams and bearing follow
   from commands up to 120 degrees apart: the policy cannot tell a car about to turn
   from one about to go straight. Seed 001's observation lacks it.
-* ``guide_reward``: paid for each decision whose action is the route guide's: the
-  turn that brings the heading command nearest the bearing to the route's look-ahead
-  point (``route_ahead`` m along the shortest street route), as a navigation system's
-  driver would turn. The guide does not see obstacles; the hit reward teaches those. It
-  shapes the reward as the junction pixel task's guide does (seed 000's r(s, pi_sub(s))).
+* ``guide_reward``: paid for each decision whose action is the guide's: the turn that
+  brings the heading command nearest the heading the guide wants. ``guide="route"`` wants
+  the bearing to the route's look-ahead point (``route_ahead`` m along the shortest street
+  route), as a navigation system's driver would turn; it does not see obstacles, and the
+  hit reward teaches those. ``guide="gap"`` follows the gap
+  (:mod:`mjdrive.tasks.gap_follow`): of the headings whose corridor ``gap_half_width`` m
+  either side of the car's line the beams read free for ``gap_clearance`` m, the one
+  nearest that bearing; it reads the policy's own beams, so the policy can learn what it
+  does. The reward is shaped as the junction pixel task's guide shapes it (seed 000's
+  r(s, pi_sub(s))).
 * ``start="far_corner"``: the car starts by the far corner (node (3, 3), heading
   west along the north street) and the destination is ``goal`` mirrored through
   the town's centre (node (0, 0) by default): the corner start's trip the other way.
@@ -101,6 +107,7 @@ from mjdrive.tasks.base import (
     reject_route,
     summed,
 )
+from mjdrive.tasks.gap_follow import gap_heading
 from mjdrive.vehicle import Controls
 from mjdrive.world import World
 
@@ -112,6 +119,7 @@ _TURN = {KEEP: 0.0, RIGHT: -1.0, LEFT: 1.0}  # sign of the heading change (+ = l
 # from the far corner (blocks_x, blocks_y) west along the north edge (-1: counted from the far edge).
 _START_NODES = {"corner": (0, 0), "far_corner": (-1, -1)}
 _START_STEPS = {"corner": (1, 0), "far_corner": (-1, 0)}
+MAX_BEAMS = 181  # a degree apart across +-90 degrees
 SEED_001_BEAMS = SensorConfig().ray_angles  # seed 001's three: ahead and 30 degrees either side (rad, + = left)
 GUIDANCE_NAMES = {  # the observation's entries after the beams, by RayConfig.guidance
     "bearing": ("bearing", "distance"),
@@ -158,7 +166,10 @@ class RayConfig:
     max_route_distance: float = 600.0   # m: the route distance input's upper bound
     progress: str = "straight"          # closer/farther by the "straight" (seed 001) or "route" distance
     observe_lead: bool = False          # add heading_lead, the heading command's lead (rad) over the car's heading
-    guide_reward: float = 0.0           # per decision turning as the route guide does (see the module docstring)
+    guide_reward: float = 0.0           # per decision turning as the guide does (see the module docstring)
+    guide: str = "route"                # the guide: "route" (the route's bearing) or "gap" (follow the gap)
+    gap_half_width: float = 1.5         # m either side of the car's line the gap guide keeps free
+    gap_clearance: float = 10.0         # m ahead a heading must be free for the gap guide to take it
     goal_range: tuple[float, float] = (0.0, 0.0)  # m of route from the start to a drawn goal; (0, 0): goal
     round_trip: bool = False            # on reaching the destination, head back to the start's corner
     scenery_seed: int = 0
@@ -178,10 +189,10 @@ class RayConfig:
         check_range("RayConfig.cones", self.cones, 0, 200, integer=True)
         check_range("RayConfig.ray_range", self.ray_range, 1.0, 200.0, "m")
         angles = self.ray_angles
-        if (not 1 <= len(angles) <= 16 or any(not -np.pi / 2 <= a <= np.pi / 2 for a in angles)
-                or (len(angles) > 1 and np.diff(np.sort(angles)).min() < np.radians(1.0))
+        if (not 1 <= len(angles) <= MAX_BEAMS or any(not -np.pi / 2 <= a <= np.pi / 2 for a in angles)
+                or (len(angles) > 1 and np.diff(np.sort(angles)).min() < np.radians(1.0) - 1e-9)
                 or len(set(beam_names(angles))) != len(angles)):
-            raise ValueError(f"RayConfig.ray_angles must be 1 to 16 beam angles in [-pi/2, pi/2] rad (+ = left), "
+            raise ValueError(f"RayConfig.ray_angles must be 1 to {MAX_BEAMS} beam angles in [-pi/2, pi/2] rad (+ = left), "
                              f"at least a degree apart and with distinct whole-degree names, got {angles!r}")
         check_range("RayConfig.beam_width", self.beam_width, 0.0, np.pi / 2, "rad")
         check_range("RayConfig.ray_height", self.ray_height, 0.2, 1.5, "m")
@@ -190,6 +201,10 @@ class RayConfig:
         check_range("RayConfig.max_route_distance", self.max_route_distance, 1.0, 10_000.0, "m")
         if self.start not in ("corner", "anywhere", "far_corner"):
             raise ValueError(f"RayConfig.start must be 'corner', 'anywhere' or 'far_corner', got {self.start!r}")
+        if self.guide not in ("route", "gap"):
+            raise ValueError(f"RayConfig.guide must be 'route' or 'gap', got {self.guide!r}")
+        check_range("RayConfig.gap_half_width", self.gap_half_width, 0.5, 5.0, "m")
+        check_range("RayConfig.gap_clearance", self.gap_clearance, 1.0, self.ray_range, "m")
         if self.guidance not in GUIDANCE_NAMES:
             raise ValueError(f"RayConfig.guidance must be one of {tuple(GUIDANCE_NAMES)}, got {self.guidance!r}")
         if self.progress not in ("straight", "route"):
@@ -202,6 +217,13 @@ class RayConfig:
         except (TypeError, ValueError) as error:
             raise ValueError(f"RayConfig.goal: {error}") from None
         self.speed_control.validate()
+
+
+def fan_angles(half_angle: float, spacing: float) -> tuple[float, ...]:
+    """Beams ``spacing`` degrees apart from ``-half_angle`` to ``+half_angle`` degrees (rad, a
+    rangefinder's scan; ``fan_angles(90, 3)``: 61 beams)."""
+    count = int(round(2 * half_angle / spacing)) + 1
+    return tuple(float(a) for a in np.radians(np.linspace(-half_angle, half_angle, count)))
 
 
 def beam_names(angles: tuple[float, ...]) -> tuple[str, ...]:
@@ -258,6 +280,8 @@ class RayTask(TaskBase):
         cfg.validate()
         self.observation_specs = self.policy_specs(cfg)
         self._beam_names = beam_names(cfg.ray_angles)  # the observation's first entries, one per beam
+        self._beam_angles = np.array(cfg.ray_angles)
+        self._ranges = np.full(len(cfg.ray_angles), cfg.ray_range)  # m: the beams' last readings
         network = make_town(cfg.town)
         _check_input_bounds(cfg, network, network.street_graph)  # before the scene is compiled
         self.world = world = World(network, mocap_cars=cfg.parked_cars, cones=cfg.cones,
@@ -449,13 +473,18 @@ class RayTask(TaskBase):
                 "guide_action": float(self._guide_action)}
 
     def guide_action(self) -> int:
-        """The route guide's action now: the turn (KEEP, RIGHT or LEFT) whose heading command, clamped
-        as :meth:`controls` clamps it, lies nearest the bearing to the route's look-ahead point."""
+        """The guide's action now: the turn (KEEP, RIGHT or LEFT) whose heading command, clamped as
+        :meth:`controls` clamps it, lies nearest the heading the guide wants: the bearing to the
+        route's look-ahead point, or (``guide="gap"``) the free heading nearest it as the beams
+        last read (:func:`~mjdrive.tasks.gap_follow.gap_heading`)."""
         cfg = self.config
         x, y, yaw = self.world.car.pose(self.world.data)
-        wanted = np.arctan2(self._route_point[1] - y, self._route_point[0] - x)
+        wanted = wrap_angle(np.arctan2(self._route_point[1] - y, self._route_point[0] - x) - yaw)  # car frame
+        if cfg.guide == "gap":
+            wanted = gap_heading(self._ranges, self._beam_angles, wanted, cfg.ray_range, cfg.gap_half_width,
+                                 cfg.gap_clearance)
         lead = wrap_angle(self._heading_command - yaw)
-        errors = [abs(wrap_angle(yaw + self._clamped(lead + _TURN[a] * cfg.turn) - wanted)) for a in (KEEP, RIGHT, LEFT)]
+        errors = [abs(wrap_angle(self._clamped(lead + _TURN[a] * cfg.turn) - wanted)) for a in (KEEP, RIGHT, LEFT)]
         return (KEEP, RIGHT, LEFT)[int(np.argmin(errors))]  # ties keep the heading
 
     # --- control and sensing ------------------------------------------------------------
@@ -498,7 +527,8 @@ class RayTask(TaskBase):
         world = self.world
         x, y, yaw = world.car.pose(world.data)
         dx, dy = self.goal - np.array([x, y])
-        values = dict(zip(self._beam_names, self.rig.rays(), strict=True))
+        self._ranges = self.rig.rays()
+        values = dict(zip(self._beam_names, self._ranges, strict=True))
         values["bearing"] = float(wrap_angle(np.arctan2(dy, dx) - yaw))
         values["distance"] = float(np.hypot(dx, dy))
         if self.config.guidance != "bearing":

@@ -1,0 +1,80 @@
+"""The ray task's guides driving on their own: how far a reactive rule gets on the beams.
+
+Each guide of ``mjdrive.tasks.rays`` (``route``: turn towards the shortest street route's
+look-ahead point, blind to obstacles; ``gap``: follow the gap, the free heading nearest that
+bearing as the beams read it, :mod:`mjdrive.tasks.gap_follow`) drives the ray task by its own
+``guide_action`` on the episodes ``mjdrive eval rays --seed S --episodes N`` draws, from each
+start, with the beams of a named ray configuration (``RAY_CONFIGS``, whose inputs the rule reads
+as a policy would). It prints, per configuration, guide and start, the share of episodes that
+reach the destination, end in a collision or leave the road, and their mean length. These are
+the rows a learned policy should beat, and the ceiling of what a guide reward teaches. Rerun with:
+
+    python scripts/rays_guides.py [--configs scan61_route_lead route_lead] [--guides route gap]
+        [--episodes 50] [--eval-seed 2024] [--starts corner far_corner]
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+
+import numpy as np
+from tqdm import tqdm
+
+import mjdrive  # noqa: F401  (EGL before MuJoCo)
+from agents.evaluation.episodes import EVAL_SEED, episode_seeds
+from agents.learner.config import RAY_CONFIGS
+from agents.registry import train_config
+from mjdrive.configs import parse_overrides
+from mjdrive.tasks import make_task
+from mjdrive.tasks.base import COLLISION, COMPLETED, LEFT_MAP, OFF_ROAD
+
+
+def drive(config, seeds: list[int], desc: str) -> dict[str, float]:
+    """The guide's episodes (one per seed): shares ending at the destination, in a collision and
+    off the road or the map, and the mean length (decisions)."""
+    task = make_task("rays", config)
+    reasons, lengths = [], []
+    try:
+        for seed in tqdm(seeds, desc=desc, unit="episode", leave=False):
+            task.reset(seed)
+            decisions = 0
+            while True:
+                result = task.step(task.guide_action())
+                decisions += 1
+                if result.terminated or result.truncated:
+                    break
+            reasons.append(int(result.info["reason"]))
+            lengths.append(decisions)
+    finally:
+        task.close()
+    reasons = np.array(reasons)
+    return {"success": float(np.mean(reasons == COMPLETED)), "collisions": float(np.mean(reasons == COLLISION)),
+            "departures": float(np.mean(np.isin(reasons, (OFF_ROAD, LEFT_MAP)))), "length": float(np.mean(lengths))}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--configs", nargs="+", choices=sorted(RAY_CONFIGS), default=["scan61_route_lead", "route_lead"])
+    parser.add_argument("--guides", nargs="+", choices=("route", "gap"), default=["route", "gap"])
+    parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument("--eval-seed", type=int, default=EVAL_SEED, help="seed the episodes are drawn from")
+    parser.add_argument("--starts", nargs="+", choices=("corner", "far_corner"), default=["corner", "far_corner"])
+    args = parser.parse_args()
+    seeds = episode_seeds(args.eval_seed, args.episodes)
+    print(f"Ray guides driving alone, {args.episodes} episodes per start from seed {args.eval_seed}\n")
+    print("| configuration | guide | start | reach | collisions | off road | mean length (decisions) |")
+    print("|---|---|---|---|---|---|---|")
+    for name in args.configs:
+        trained = train_config("rays", parse_overrides(list(RAY_CONFIGS[name]))).task
+        for guide in args.guides:
+            for start in args.starts:
+                row = drive(replace(trained, guide=guide, start=start), seeds, f"{name} {guide} {start}")
+                print(f"| {name} | {guide} | {start} | {row['success']:.0%} | {row['collisions']:.0%} | "
+                      f"{row['departures']:.0%} | {row['length']:.0f} |", flush=True)
+    print("\nRerun: python scripts/rays_guides.py --configs " + " ".join(args.configs) + " --guides "
+          + " ".join(args.guides) + f" --episodes {args.episodes} --eval-seed {args.eval_seed}")
+
+
+if __name__ == "__main__":
+    main()
