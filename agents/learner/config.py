@@ -78,6 +78,9 @@ class DQNConfig:
                                            # (faster where the CPU has bfloat16 instructions; networks.py)
     channels_last: bool = False            # the CNNs' convolutions in NHWC memory: faster on CPUs, another
                                            # order of sums (a seed does not train as in NCHW; networks.py)
+    guide_margin_weight: float = 0.0       # weight of the large-margin loss towards the task's guide actions
+                                           # (DQfD's J_E, Hester et al. 2018: 1.0; dqn.guide_margin_loss); 0: off
+    guide_margin: float = 0.8              # DQfD's margin: how far the guide's action's Q must lead the others
 
     def validate(self) -> None:
         check_range("dqn.lr", self.lr, 1e-7, 1.0)
@@ -92,6 +95,8 @@ class DQNConfig:
         check_range("dqn.n_steps", self.n_steps, 1, 100, "decisions", integer=True)
         check_range("dqn.random_shift", self.random_shift, 0, 16, "pixels", integer=True)
         check_range("dqn.target_update_interval", self.target_update_interval, 1, 10**7, integer=True)
+        check_range("dqn.guide_margin_weight", self.guide_margin_weight, 0.0, 100.0)
+        check_range("dqn.guide_margin", self.guide_margin, 0.0, 100.0)
         if self.network not in NETWORKS:
             raise ValueError(f"dqn.network must be one of {NETWORKS}, got {self.network!r}")
         if self.precision not in PRECISIONS:
@@ -378,6 +383,15 @@ RAY_CONFIGS["scan61_route_lead_gap05"] = (*RAY_CONFIGS["scan61_route_lead"], "ta
 RAY_CONFIGS["scan61_route_lead_gap05_h256"] = (*RAY_CONFIGS["scan61_route_lead_gap05"], "dqn.hidden=256,256")
 RAY_CONFIGS["scan61_route_lead_gap05_h256_sync100"] = (*RAY_CONFIGS["scan61_route_lead_gap05_h256"],
                                                         "dqn.target_update_interval=100")
+# _margin adds DQfD's large-margin loss towards the gap guide's actions (weight 1, margin 0.8, Hester et al.
+# 2018) to the TD loss: the guide reward alone left the policy agreeing with the guide on 3 decisions in 4.
+RAY_CONFIGS["scan61_gap05_h256_margin"] = (*RAY_CONFIGS["scan61_route_lead_gap05_h256"], "dqn.guide_margin_weight=1.0")
+RAY_CONFIGS["scan61_gap05_h256_margin_sync100"] = (*RAY_CONFIGS["scan61_gap05_h256_margin"],
+                                                   "dqn.target_update_interval=100")
+# _margin10 weighs the margin loss ten times the TD loss (all but imitation, with the task's rewards kept);
+# _x2 takes two gradient steps per decision collected in place of one.
+RAY_CONFIGS["scan61_gap05_h256_margin10"] = (*RAY_CONFIGS["scan61_route_lead_gap05_h256"], "dqn.guide_margin_weight=10.0")
+RAY_CONFIGS["scan61_gap05_h256_margin10_x2"] = (*RAY_CONFIGS["scan61_gap05_h256_margin10"], "run.updates_per_batch=8")
 
 
 @dataclass(frozen=True)

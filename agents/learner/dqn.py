@@ -5,7 +5,8 @@ The builders keep torchrl's names: ``QValueActor`` over a Q-network,
 picks the next action with the online network) with its value estimator's
 gamma set explicitly, a ``HardUpdate`` of the target network, and a uniform
 ``TensorDictReplayBuffer`` over ``LazyTensorStorage``, fed n-step transitions by
-:class:`NStepReturns` (torchrl's ``MultiStepTransform``) when ``n_steps`` > 1.
+:class:`NStepReturns` (torchrl's ``MultiStepTransform``) when ``n_steps`` > 1, and, for a
+task with a guide, DQfD's large-margin loss towards the guide's actions (:func:`guide_margin_loss`).
 """
 
 from __future__ import annotations
@@ -100,6 +101,19 @@ def make_loss(actor: QValueActor, action_spec, config: DQNConfig, algo: str) -> 
                    action_space=action_spec)
     loss.make_value_estimator(gamma=config.gamma)  # without this call gamma would be torchrl's default
     return loss
+
+
+GUIDE_ACTION_KEY = "guide_action"  # a replayed transition's guide action at its first state (an index, as float)
+
+
+def guide_margin_loss(actor: QValueActor, batch: TensorDictBase, margin: float) -> torch.Tensor:
+    """DQfD's large-margin loss (Hester et al., AAAI 2018, J_E) towards the guide's actions, mean
+    over ``batch``: max_a [Q(s, a) + margin x (a != a_guide)] - Q(s, a_guide), zero only where the
+    guide's action leads every other by ``margin``. ``batch[GUIDE_ACTION_KEY]`` holds a_guide."""
+    values = actor(batch.select(*actor.in_keys).clone(False)).get(actor.action_value_key)  # (B, actions)
+    guide = batch.get(GUIDE_ACTION_KEY).long().reshape(-1, 1)
+    margins = torch.full_like(values, margin).scatter(-1, guide, 0.0)
+    return ((values + margins).max(dim=-1).values - values.gather(-1, guide).squeeze(-1)).mean()
 
 
 def make_target_updater(loss: DQNLoss, config: DQNConfig) -> HardUpdate:

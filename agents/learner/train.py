@@ -37,7 +37,9 @@ from agents.evaluation.episodes import episode_seeds, run_episodes, summarise
 from agents.learner.checkpoints import PolicyFile, load_state, save_state
 from agents.learner.config import ALGORITHMS
 from agents.learner.dqn import (
+    GUIDE_ACTION_KEY,
     NStepReturns,
+    guide_margin_loss,
     make_actor,
     make_buffer,
     make_exploration,
@@ -135,12 +137,19 @@ class Learner:
         self.n_step = NStepReturns(dqn.n_steps, dqn.gamma) if dqn.n_steps > 1 else None
         self.num_actions = int(action_spec.n)
         self.dqn = dqn
+        if dqn.guide_margin_weight > 0 and GUIDE_ACTION_KEY not in task_class.info_keys:
+            raise ValueError(f"dqn.guide_margin_weight must be 0 for {run.task}: the margin loss learns towards the "
+                             f"task's guide actions (info '{GUIDE_ACTION_KEY}'), which {run.task}'s steps do not give")
 
     def store(self, batch) -> None:
         """A collected batch (worlds x time) into the replay buffer, as n-step transitions with
-        ``dqn.n_steps`` > 1; what only logging reads is left out."""
+        ``dqn.n_steps`` > 1; what only logging reads is left out, but for the guide's action (the
+        margin loss's label, from the step's info: the guide's action at the transition's first state)."""
+        guide = batch.get(("next", "info", GUIDE_ACTION_KEY)) if self.dqn.guide_margin_weight > 0 else None
         batch = batch.exclude("info", ("next", "info"), "episode_reward", ("next", "episode_reward"),
                               "avoidance_intervened")
+        if guide is not None:
+            batch.set(GUIDE_ACTION_KEY, guide)
         if self.n_step is not None:
             batch = self.n_step(batch)
             if batch is None:
@@ -152,7 +161,11 @@ class Learner:
         losses = []
         self.actor.train()
         for _ in range(steps):
-            loss_value = self.loss(self.buffer.sample())["loss"]
+            replayed = self.buffer.sample()
+            loss_value = self.loss(replayed)["loss"]
+            if self.dqn.guide_margin_weight > 0:
+                loss_value = loss_value + self.dqn.guide_margin_weight * guide_margin_loss(
+                    self.actor, replayed, self.dqn.guide_margin)
             self.optimizer.zero_grad()
             loss_value.backward()
             torch.nn.utils.clip_grad_norm_(self.loss.parameters(), self.dqn.max_grad_norm)
