@@ -18,39 +18,34 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
-import numpy as np
 from tqdm import tqdm
 
 import mjdrive  # noqa: F401  (EGL before MuJoCo)
-from agents.evaluation.episodes import EVAL_SEED, episode_seeds
+from agents.evaluation.episodes import EVAL_SEED, Episode, Summary, episode_seeds, summarise
 from agents.learner.config import RAY_CONFIGS
 from agents.registry import train_config
 from mjdrive.configs import parse_overrides
 from mjdrive.tasks import make_task
-from mjdrive.tasks.base import COLLISION, COMPLETED, LEFT_MAP, OFF_ROAD
+from mjdrive.tasks.base import COMPLETED
 
 
-def drive(config, seeds: list[int], desc: str) -> dict[str, float]:
-    """The guide's episodes (one per seed): shares ending at the destination, in a collision and
-    off the road or the map, and the mean length (decisions)."""
+def drive(config, seeds: list[int], desc: str) -> Summary:
+    """The guide's episodes (one per seed), summarised as ``mjdrive eval`` summarises a policy's."""
     task = make_task("rays", config)
-    reasons, lengths = [], []
+    episodes = []
     try:
-        for seed in tqdm(seeds, desc=desc, unit="episode", leave=False):
+        for index, seed in enumerate(tqdm(seeds, desc=desc, unit="episode", leave=False)):
             task.reset(seed)
-            decisions = 0
+            ret, decisions = 0.0, 0
             while True:
                 result = task.step(task.guide_action())
-                decisions += 1
+                ret, decisions = ret + result.reward, decisions + 1
                 if result.terminated or result.truncated:
                     break
-            reasons.append(int(result.info["reason"]))
-            lengths.append(decisions)
+            episodes.append(Episode(index, ret, decisions, int(result.info["reason"])))
     finally:
         task.close()
-    reasons = np.array(reasons)
-    return {"success": float(np.mean(reasons == COMPLETED)), "collisions": float(np.mean(reasons == COLLISION)),
-            "departures": float(np.mean(np.isin(reasons, (OFF_ROAD, LEFT_MAP)))), "length": float(np.mean(lengths))}
+    return summarise(episodes, COMPLETED)
 
 
 def main() -> None:
@@ -70,8 +65,8 @@ def main() -> None:
         for guide in args.guides:
             for start in args.starts:
                 row = drive(replace(trained, guide=guide, start=start), seeds, f"{name} {guide} {start}")
-                print(f"| {name} | {guide} | {start} | {row['success']:.0%} | {row['collisions']:.0%} | "
-                      f"{row['departures']:.0%} | {row['length']:.0f} |", flush=True)
+                print(f"| {name} | {guide} | {start} | {row.success:.0%} | {row.collisions:.0%} | "
+                      f"{row.departures:.0%} | {row.mean_length:.0f} |", flush=True)
     print("\nRerun: python scripts/rays_guides.py --configs " + " ".join(args.configs) + " --guides "
           + " ".join(args.guides) + f" --episodes {args.episodes} --eval-seed {args.eval_seed}")
 

@@ -372,8 +372,8 @@ RAY_CONFIGS["route_lead_guide_egreedy"] = (*RAY_CONFIGS["route_lead_guide"], "dq
 # scan61 reads 61 beams 3 degrees apart across +-90 degrees (a rangefinder's scan: seed 001's three thin
 # beams pass a cone half a metre beside the car's line, and a cone is 0.14 m across at the beams' height);
 # _gap pays guide_reward for turning as the gap-following rule on those beams does (the route's bearing,
-# or the free heading nearest it: mjdrive.tasks.gap_follow), which alone reaches 18 of 20 validation
-# destinations from each corner.
+# or the free heading nearest it: mjdrive.tasks.gap_follow), which alone reaches 90 % and 80 % of 20
+# validation episodes from the two corners (scripts/rays_guides.py --eval-seed 3000).
 SCAN61 = "task.ray_angles=" + ",".join(f"{angle:.6f}" for angle in fan_angles(90.0, 3.0))
 RAY_CONFIGS["scan61_route_lead"] = (*RAY_CONFIGS["route_lead"], SCAN61)
 RAY_CONFIGS["scan61_route_lead_gap"] = (*RAY_CONFIGS["scan61_route_lead"], "task.guide=gap", "task.guide_reward=0.1")

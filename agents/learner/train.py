@@ -116,6 +116,9 @@ class Learner:
         dqn = run.config.dqn
         self.device = torch.device(run.config.run.device)
         task_class = TASKS[run.task][0]
+        if dqn.guide_margin_weight > 0 and GUIDE_ACTION_KEY not in task_class.info_keys:
+            raise ValueError(f"dqn.guide_margin_weight must be 0 for {run.task}: the margin loss learns towards the "
+                             f"task's guide actions (info '{GUIDE_ACTION_KEY}'), which {run.task}'s steps do not give")
         self.keys = task_class.input_keys(run.config.task)
         self.specs = [task_class.policy_specs(run.config.task)[k] for k in self.keys]
         action_spec = action_spec.to(self.device)
@@ -137,9 +140,6 @@ class Learner:
         self.n_step = NStepReturns(dqn.n_steps, dqn.gamma) if dqn.n_steps > 1 else None
         self.num_actions = int(action_spec.n)
         self.dqn = dqn
-        if dqn.guide_margin_weight > 0 and GUIDE_ACTION_KEY not in task_class.info_keys:
-            raise ValueError(f"dqn.guide_margin_weight must be 0 for {run.task}: the margin loss learns towards the "
-                             f"task's guide actions (info '{GUIDE_ACTION_KEY}'), which {run.task}'s steps do not give")
 
     def store(self, batch) -> None:
         """A collected batch (worlds x time) into the replay buffer, as n-step transitions with
