@@ -31,6 +31,9 @@ from mjdrive.rollout import Filmer, RolloutConfig
 from mjdrive.tasks import META_ACTIONS, RAY_ACTIONS, TABLE_I
 from mjdrive.tasks.base import REASONS, RUNNING
 from mjdrive.tasks.pixels import COMMAND_KEY, COMMANDS, IMAGE_INPUTS
+from mjdrive.tasks.rays import MEMORY_SECTORS, memory_names
+from mjdrive.tasks.rays import OBSERVATION_KEY as RAYS_OBSERVATION_KEY
+from mjdrive.tasks.scan_memory import sector_centres
 from mjdrive.video import VideoWriter
 from mjdrive.visualize import camera_input_panel, rays_panel
 
@@ -186,13 +189,20 @@ def pixels_overlay(td, task, side: int):
 
 
 def rays_overlay(td, task, side: int):
-    """The heading change and the Q-values, beside a sketch of the beams and the bearing."""
+    """The heading change and the Q-values, beside a sketch of the beams, the remembered hits
+    (with ``task.scan_memory``) and the bearing."""
     action = int(td.get("action")[0])
-    observation = td.get("rays_observation")[0].numpy()
+    names = task.observation_specs[RAYS_OBSERVATION_KEY].names
+    values = dict(zip(names, td.get(RAYS_OBSERVATION_KEY)[0].numpy().tolist(), strict=True))
     beams = len(task.rig.config.ray_angles)
-    target = "route" if task.config.guidance == "route" else "goal"  # "both" holds the goal's pair first
-    panel = rays_panel(observation[:beams], task.rig.config.ray_angles, task.config.ray_range,
-                       float(observation[beams]), float(observation[beams + 1]), side, target)
+    route = task.config.guidance == "route"  # "both" draws the goal's pair
+    memory = None
+    if task.config.scan_memory:
+        ring = np.array([values[name] for name in memory_names()])
+        memory = (ring, sector_centres(MEMORY_SECTORS), task.world.ego_front)
+    panel = rays_panel(np.array([values[n] for n in names[:beams]]), task.rig.config.ray_angles, task.config.ray_range,
+                       values["route_bearing" if route else "bearing"], values["route_distance" if route else "distance"],
+                       side, "route" if route else "goal", memory=memory)
     return "\n".join([_head(task), f"action: {RAY_ACTIONS[action]}", _q_values(td)]), panel
 
 

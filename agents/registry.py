@@ -106,7 +106,7 @@ REGISTRY: dict[str, TaskRecord] = {record.name: record for record in (
                POLICY_DIR / "pixels_masks64_ddqn_seed0.pt", film_task=pixels_film_task, film_overlay=pixels_overlay,
                routes=True, summary="seed 003's camera policy beside uniform-random steering on the same episodes"),
     TaskRecord("rays", RayTrainConfig, COMPLETED, tuple(c for c in _SENSOR_COLUMNS if c != "mean_abs_d"),
-               EpisodesEvaluation(baseline=True), POLICY_DIR / "rays_scan61_gap05_h256_margin_dqn_seed2.pt",
+               EpisodesEvaluation(baseline=True), POLICY_DIR / "rays_scan61_mem6_plan_margin_dqn_seed1.pt",
                evaluation_task=_corner_start, film_task=rays_film_task, film_overlay=rays_overlay,
                summary="seed 001's ray policy from the town's corner beside uniform-random actions"),
 )}

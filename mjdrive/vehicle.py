@@ -166,6 +166,7 @@ class CarParams:
 
     Attributes:
         wheelbase: front to rear axle distance (m).
+        rear_axle: the rear axle's position along the chassis frame's x axis (m, + = forward).
         track: left to right wheel-centre distance (m).
         wheel_radius: tyre radius (m).
         max_steer: bicycle-model road-wheel angle at |steer| = 1 (rad): the upper
@@ -176,6 +177,7 @@ class CarParams:
     """
 
     wheelbase: float
+    rear_axle: float
     track: float
     wheel_radius: float
     max_steer: float
@@ -202,6 +204,7 @@ class CarParams:
         chassis = _id(model, mujoco.mjtObj.mjOBJ_BODY, prefix + "chassis")
         return cls(
             wheelbase=wheelbase,
+            rear_axle=float(rear[:, 0].mean()),
             track=track,
             wheel_radius=float(model.geom_size[tyre, 0]),
             max_steer=max_steer,

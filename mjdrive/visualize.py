@@ -116,11 +116,13 @@ def camera_input_panel(image: np.ndarray, channels: tuple[str, ...], side: int) 
 
 
 def rays_panel(ranges: np.ndarray, angles, max_range: float, bearing: float, distance: float,
-               side: int, target: str = "goal") -> np.ndarray:
+               side: int, target: str = "goal", memory: tuple | None = None) -> np.ndarray:
     """A top-down sketch (side, side, 3) of what the ray policy reads: the car at the bottom
     centre facing up, its beams ``ranges`` (m) at ``angles`` (rad, + = left) out of
     ``max_range``, and an arrow at ``bearing`` (rad, + = left) towards the ``target`` (the
-    label of the point ``distance`` m away: the goal, or the route ahead)."""
+    label of the point ``distance`` m away: the goal, or the route ahead). ``memory``,
+    (ranges (m), angles (rad), how far (m) behind the bumper they are measured from), draws
+    the scan memory's ring as violet dots."""
     panel = np.full((side, side, 3), 24, dtype=np.uint8)
     origin = np.array([side / 2, side * 0.85])
     scale = 0.75 * side / max_range  # pixels per metre
@@ -134,6 +136,13 @@ def rays_panel(ranges: np.ndarray, angles, max_range: float, bearing: float, dis
                  (255, 200, 0) if hit else (120, 120, 120), 1 if fine else 2, cv2.LINE_AA)
         if hit:
             cv2.circle(panel, tuple(end.astype(int)), 2 if fine else 4, (255, 80, 0), -1, cv2.LINE_AA)
+    if memory is not None:
+        ring, sectors, behind = memory
+        centre = origin + scale * np.array([0.0, behind])
+        for r, a in zip(ring, sectors):
+            if r < max_range - 1e-3:
+                dot = centre + scale * r * np.array([-np.sin(a), -np.cos(a)])
+                cv2.circle(panel, tuple(dot.astype(int)), 2, (200, 90, 255), -1, cv2.LINE_AA)
     tip = origin + 0.35 * side * np.array([-np.sin(bearing), -np.cos(bearing)])
     cv2.arrowedLine(panel, tuple(origin.astype(int)), tuple(tip.astype(int)), (60, 220, 60), 2, cv2.LINE_AA,
                     tipLength=0.15)

@@ -2,7 +2,9 @@
 
 Each guide of ``mjdrive.tasks.rays`` (``route``: turn towards the shortest street route's
 look-ahead point, blind to obstacles; ``gap``: follow the gap, the free heading nearest that
-bearing as the beams read it, :mod:`mjdrive.tasks.gap_follow`) drives the ray task by its own
+bearing as the beams read it, :mod:`mjdrive.tasks.gap_follow`; ``plan``: the first action of the
+best sequence of actions whose predicted path keeps the car's footprint clear of the beams' hits,
+:mod:`mjdrive.tasks.arc_planner`) drives the ray task by its own
 ``guide_action`` on the episodes ``mjdrive eval rays --seed S --episodes N`` draws, from each
 start, with the beams of a named ray configuration (``RAY_CONFIGS``, whose inputs the rule reads
 as a policy would). It prints, per configuration, guide and start, the share of episodes that
@@ -11,6 +13,7 @@ the rows a learned policy should beat, and the ceiling of what a guide reward te
 
     python scripts/rays_guides.py [--configs scan61_route_lead route_lead] [--guides route gap]
         [--episodes 50] [--eval-seed 2024] [--starts corner far_corner]
+    python scripts/rays_guides.py --configs scan61_mem6_plan_margin --guides plan gap
 """
 
 from __future__ import annotations
@@ -51,7 +54,7 @@ def drive(config, seeds: list[int], desc: str) -> Summary:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--configs", nargs="+", choices=sorted(RAY_CONFIGS), default=["scan61_route_lead", "route_lead"])
-    parser.add_argument("--guides", nargs="+", choices=("route", "gap"), default=["route", "gap"])
+    parser.add_argument("--guides", nargs="+", choices=("route", "gap", "plan"), default=["route", "gap"])
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--eval-seed", type=int, default=EVAL_SEED, help="seed the episodes are drawn from")
     parser.add_argument("--starts", nargs="+", choices=("corner", "far_corner"), default=["corner", "far_corner"])

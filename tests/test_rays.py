@@ -16,7 +16,8 @@ from mjdrive.sensors import BEAM_RAY_SPACING, beam_rays
 from mjdrive.tasks import RayConfig, make_task
 from mjdrive.tasks.base import COMPLETED, RUNNING
 from mjdrive.tasks.gap_follow import free_lengths, gap_heading
-from mjdrive.tasks.rays import KEEP, LEFT, OBSERVATION_KEY, RayTask, fan_angles
+from mjdrive.tasks.rays import KEEP, LEFT, OBSERVATION_KEY, RIGHT, RayTask, fan_angles
+from mjdrive.tasks.scan_memory import hit_points
 
 ROUTE = RayConfig(parked_cars=0, cones=0, guidance="route", progress="route", goal=(2, 1))
 
@@ -346,7 +347,80 @@ def test_the_gap_guide_turns_from_a_cone_in_the_cars_path_that_the_route_guide_d
         gap.close()
 
 
+def test_the_plan_guides_arcs_predict_where_the_simulated_car_goes():
+    task = make_task("rays", replace(ROUTE, guide="plan"))
+    try:
+        task.reset(0)
+        world = task.world
+        place(task, 80.0, -1.75, 0.0)
+        task._heading_command = 0.0
+        mujoco.mj_forward(world.model, world.data)
+        actions = (LEFT, KEEP, RIGHT, RIGHT)
+        predicted = task.planner.poses(lead=0.0)[int(np.flatnonzero((task.planner.sequences == actions).all(axis=1))[0])]
+        for action in actions:
+            task.step(action)
+        x, y, yaw = world.car.pose(world.data)
+        assert predicted[-1, :2] == pytest.approx([x - 80.0, y + 1.75], abs=0.3)  # 4.8 m driven
+        assert predicted[-1, 2] == pytest.approx(yaw, abs=0.08)
+        assert abs(predicted[-1, 1]) > 0.3  # the sequence does bend the path
+    finally:
+        task.close()
+
+
+def test_the_scan_memory_keeps_a_cone_beside_the_body_after_the_beams_have_passed_it():
+    scan = fan_angles(90.0, 3.0)
+    remembering = make_task("rays", replace(ROUTE, cones=1, ray_angles=scan, scan_memory=6))
+    try:
+        remembering.reset(0)
+        world = remembering.world
+        world.set_cone_positions(np.array([[100.0 + world.ego_front + 2.0, -3.25]]))  # ahead, 1.5 m right of the line
+        place(remembering, 100.0, -1.75, 0.0)
+        remembering._heading_command = 0.0
+        mujoco.mj_forward(world.model, world.data)
+        remembering.observe()
+        for _ in range(3):  # 3.6 m on: the cone is beside the car, behind its bumper
+            result = remembering.step(KEEP)
+        names = remembering.observation_specs[OBSERVATION_KEY].names
+        observation = dict(zip(names, result.observations[OBSERVATION_KEY], strict=True))
+        x, y, _ = world.car.pose(world.data)
+        cone = np.array([100.0 + world.ego_front + 2.0 - x, -3.25 - y])
+        assert cone[0] < world.ego_front  # behind the bumper the beams start from
+        beams = np.array([observation[f"ray_{a + 0.0:+.0f}deg"] for a in np.degrees(scan)])
+        seen = hit_points(beams, np.array(scan), 20.0, world.ego_front)
+        assert np.hypot(*(seen - cone).T).min() > 0.5  # no beam reads it (the -90 degree beam reads the curb)
+        sector = f"memory_{np.degrees(np.arctan2(cone[1], cone[0])) // 5 * 5 + 2.5:+04.0f}deg"
+        assert observation[sector] == pytest.approx(np.hypot(*cone), abs=0.2)  # the ring still holds it
+        assert sum(v < 20.0 for k, v in observation.items() if k.startswith("memory_")) >= 2  # cone and curb
+    finally:
+        remembering.close()
+
+
+def test_the_plan_guide_drives_round_a_cone_on_its_line_that_the_route_guide_hits():
+    scan = fan_angles(90.0, 3.0)
+    outcomes = {}
+    for guide in ("route", "plan"):
+        task = make_task("rays", replace(ROUTE, cones=1, ray_angles=scan, scan_memory=6, guide=guide))
+        try:
+            task.reset(0)
+            world = task.world
+            world.set_cone_positions(np.array([[115.0, -1.95]]))  # 0.2 m right of the lane's centre
+            place(task, 100.0, -1.75, 0.0)
+            task._heading_command = 0.0
+            mujoco.mj_forward(world.model, world.data)
+            task.observe()
+            for _ in range(20):  # 24 m: past the cone
+                result = task.step(task.guide_action())
+                if result.terminated:
+                    break
+            outcomes[guide] = (task._hit, float(world.car.pose(world.data)[0]))
+        finally:
+            task.close()
+    assert outcomes["route"][0]  # the route guide does not see it
+    assert not outcomes["plan"][0] and outcomes["plan"][1] > 120.0  # the plan guide passed it
+
+
 @pytest.mark.parametrize("field, value", [("guide", "nearest"), ("gap_half_width", 0.1), ("gap_clearance", 25.0),
+                                          ("plan_horizon", 6), ("plan_margin", 2.0), ("scan_memory", 21),
                                           ("ray_angles", tuple(np.radians(np.arange(-91.0, 91.0, 1.0))))])
 def test_gap_guide_settings_outside_their_range_are_refused_naming_the_field(field, value):
     with pytest.raises(ValueError, match=f"RayConfig.{field}"):

@@ -224,7 +224,7 @@ def test_the_ray_actor_has_seed_001s_30_unit_layer():
 
 @pytest.mark.parametrize("task, algo, seed, name, overrides", [
     ("pixels", "ddqn", 0, "pixels_masks64_ddqn_seed0.pt", PIXEL_CONFIGS["masks64"]),  # issue 15's configuration
-    ("rays", "dqn", 2, "rays_scan61_gap05_h256_margin_dqn_seed2.pt", RAY_CONFIGS["scan61_gap05_h256_margin"]),  # its last policy
+    ("rays", "dqn", 1, "rays_scan61_mem6_plan_margin_dqn_seed1.pt", RAY_CONFIGS["scan61_mem6_plan_margin"]),  # its last policy
 ])
 def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo, seed, name, overrides):
     from agents.learner.policies import task_config_of

@@ -392,6 +392,13 @@ RAY_CONFIGS["scan61_gap05_h256_margin_sync100"] = (*RAY_CONFIGS["scan61_gap05_h2
 # _x2 takes two gradient steps per decision collected in place of one.
 RAY_CONFIGS["scan61_gap05_h256_margin10"] = (*RAY_CONFIGS["scan61_route_lead_gap05_h256"], "dqn.guide_margin_weight=10.0")
 RAY_CONFIGS["scan61_gap05_h256_margin10_x2"] = (*RAY_CONFIGS["scan61_gap05_h256_margin10"], "run.updates_per_batch=8")
+# mem6_plan: the planning guide (mjdrive.tasks.arc_planner: every sequence of four actions rolled
+# forward with the car's footprint against the beams' hits) in place of the gap rule, on the hits of
+# the last six scans (task.scan_memory=6), which the policy reads too as a ring of 72 ranges around
+# the car: what passed behind the bumper, beside the body, where no beam looks.
+RAY_CONFIGS["scan61_mem6_plan_margin"] = (*RAY_CONFIGS["scan61_route_lead"], "task.scan_memory=6", "task.guide=plan",
+                                          "task.guide_reward=0.5", "dqn.hidden=256,256", "dqn.guide_margin_weight=1.0")
+RAY_CONFIGS["scan61_mem6_plan_margin10"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "dqn.guide_margin_weight=10.0")
 
 
 @dataclass(frozen=True)
@@ -406,7 +413,8 @@ class RayTrainConfig(TrainConfig):
     starts at the corner. Options beyond seed 001 (off by default; see mjdrive.tasks.rays):
     task.guidance=route|both (the bearing to the shortest street route's look-ahead point,
     task.route_ahead m on, and the route's length), task.progress=route, task.goal_range=lo,hi
-    (destinations drawn by route distance), task.round_trip=true, task.start=far_corner.
+    (destinations drawn by route distance), task.round_trip=true, task.start=far_corner,
+    task.ray_angles (a scan), task.guide=route|gap|plan with task.guide_reward, task.scan_memory=N.
     """
 
     task: RayConfig = field(default_factory=lambda: RayConfig(start="anywhere"))

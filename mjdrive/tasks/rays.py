@@ -56,8 +56,17 @@ Options beyond seed 001 (its behaviour is the default):
   (:mod:`mjdrive.tasks.gap_follow`): of the headings whose corridor ``gap_half_width`` m
   either side of the car's line the beams read free for ``gap_clearance`` m, the one
   nearest that bearing; it reads the policy's own beams, so the policy can learn what it
-  does. The reward is shaped as the junction pixel task's guide shapes it (seed 000's
-  r(s, pi_sub(s))).
+  does. ``guide="plan"`` plans over the actions themselves
+  (:mod:`mjdrive.tasks.arc_planner`): of the sequences of ``plan_horizon`` actions whose
+  predicted path keeps the car's footprint, grown by ``plan_margin``, clear of every point
+  the beams hit (those ``scan_memory`` remembers, with it), the first action of the one that
+  ends nearest that look-ahead point. The reward is shaped as the junction pixel task's guide
+  shapes it (seed 000's r(s, pi_sub(s))).
+* ``scan_memory`` (decisions, 0 by default): remember the hits of the last this many scans
+  (:mod:`mjdrive.tasks.scan_memory`, placed by the car's own pose) and add them to the
+  observation as a ring of ``MEMORY_SECTORS`` ranges around the car (``memory_+002deg``, the
+  nearest remembered hit per 5-degree sector of a full turn): what passed behind the bumper,
+  beside the car's body, where no beam looks. The plan guide plans against the same points.
 * ``start="far_corner"``: the car starts by the far corner (node (3, 3), heading
   west along the north street) and the destination is ``goal`` mirrored through
   the town's centre (node (0, 0) by default): the corner start's trip the other way.
@@ -107,7 +116,9 @@ from mjdrive.tasks.base import (
     reject_route,
     summed,
 )
+from mjdrive.tasks.arc_planner import ArcModel, ArcPlanner
 from mjdrive.tasks.gap_follow import gap_heading
+from mjdrive.tasks.scan_memory import ScanMemory, hit_points, polar_ranges, sector_centres, to_car
 from mjdrive.vehicle import Controls
 from mjdrive.world import World
 
@@ -120,6 +131,7 @@ _TURN = {KEEP: 0.0, RIGHT: -1.0, LEFT: 1.0}  # sign of the heading change (+ = l
 _START_NODES = {"corner": (0, 0), "far_corner": (-1, -1)}
 _START_STEPS = {"corner": (1, 0), "far_corner": (-1, 0)}
 MAX_BEAMS = 181  # a degree apart across +-90 degrees
+MEMORY_SECTORS = 72  # the scan memory's ring: 5-degree sectors of a full turn
 SEED_001_BEAMS = SensorConfig().ray_angles  # seed 001's three: ahead and 30 degrees either side (rad, + = left)
 GUIDANCE_NAMES = {  # the observation's entries after the beams, by RayConfig.guidance
     "bearing": ("bearing", "distance"),
@@ -167,9 +179,13 @@ class RayConfig:
     progress: str = "straight"          # closer/farther by the "straight" (seed 001) or "route" distance
     observe_lead: bool = False          # add heading_lead, the heading command's lead (rad) over the car's heading
     guide_reward: float = 0.0           # per decision turning as the guide does (see the module docstring)
-    guide: str = "route"                # the guide: "route" (the route's bearing) or "gap" (follow the gap)
+    guide: str = "route"                # the guide: "route" (the route's bearing), "gap" (follow the gap)
+                                        # or "plan" (plan over the actions' paths)
     gap_half_width: float = 1.5         # m either side of the car's line the gap guide keeps free
     gap_clearance: float = 10.0         # m ahead a heading must be free for the gap guide to take it
+    plan_horizon: int = 4               # decisions the plan guide looks ahead (3^horizon action sequences)
+    plan_margin: float = 0.3            # m the plan guide grows the car's footprint by on every side
+    scan_memory: int = 0                # decisions of scans remembered and observed as a ring (0: none)
     goal_range: tuple[float, float] = (0.0, 0.0)  # m of route from the start to a drawn goal; (0, 0): goal
     round_trip: bool = False            # on reaching the destination, head back to the start's corner
     scenery_seed: int = 0
@@ -201,8 +217,11 @@ class RayConfig:
         check_range("RayConfig.max_route_distance", self.max_route_distance, 1.0, 10_000.0, "m")
         if self.start not in ("corner", "anywhere", "far_corner"):
             raise ValueError(f"RayConfig.start must be 'corner', 'anywhere' or 'far_corner', got {self.start!r}")
-        if self.guide not in ("route", "gap"):
-            raise ValueError(f"RayConfig.guide must be 'route' or 'gap', got {self.guide!r}")
+        if self.guide not in ("route", "gap", "plan"):
+            raise ValueError(f"RayConfig.guide must be 'route', 'gap' or 'plan', got {self.guide!r}")
+        check_range("RayConfig.plan_horizon", self.plan_horizon, 1, 5, integer=True)
+        check_range("RayConfig.plan_margin", self.plan_margin, 0.0, 1.5, "m")
+        check_range("RayConfig.scan_memory", self.scan_memory, 0, 20, integer=True)
         check_range("RayConfig.gap_half_width", self.gap_half_width, 0.5, 5.0, "m")
         check_range("RayConfig.gap_clearance", self.gap_clearance, 1.0, self.ray_range, "m")
         if self.guidance not in GUIDANCE_NAMES:
@@ -224,6 +243,11 @@ def fan_angles(half_angle: float, spacing: float) -> tuple[float, ...]:
     rangefinder's scan; ``fan_angles(90, 3)``: 61 beams)."""
     count = int(round(2 * half_angle / spacing)) + 1
     return tuple(float(a) for a in np.radians(np.linspace(-half_angle, half_angle, count)))
+
+
+def memory_names() -> tuple[str, ...]:
+    """The observation's name of each sector of the scan memory's ring, by its centre's angle."""
+    return tuple(f"memory_{np.degrees(a) + 0.0:+04.0f}deg" for a in sector_centres(MEMORY_SECTORS))
 
 
 def beam_names(angles: tuple[float, ...]) -> tuple[str, ...]:
@@ -282,6 +306,7 @@ class RayTask(TaskBase):
         self._beam_names = beam_names(cfg.ray_angles)  # the observation's first entries, one per beam
         self._beam_angles = np.array(cfg.ray_angles)
         self._ranges = np.full(len(cfg.ray_angles), cfg.ray_range)  # m: the beams' last readings
+        self._memory = ScanMemory(cfg.scan_memory) if cfg.scan_memory else None
         network = make_town(cfg.town)
         _check_input_bounds(cfg, network, network.street_graph)  # before the scene is compiled
         self.world = world = World(network, mocap_cars=cfg.parked_cars, cones=cfg.cones,
@@ -290,6 +315,7 @@ class RayTask(TaskBase):
                                                  ray_level=True, ray_range=cfg.ray_range,
                                                  ray_angles=tuple(cfg.ray_angles), beam_width=cfg.beam_width))
         self.speed_pid = SpeedPID(cfg.speed_control)
+        self.planner = self._make_planner() if cfg.guide == "plan" else None  # None for the other guides
         self.controls_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
         self.max_decisions = cfg.max_decisions
         self.graph: StreetGraph = world.network.street_graph
@@ -322,10 +348,21 @@ class RayTask(TaskBase):
                   "route_bearing": (-np.pi, np.pi), "route_distance": (0.0, config.max_route_distance)}
         bounds["heading_lead"] = (-float(config.max_heading_lead), float(config.max_heading_lead))
         names = GUIDANCE_NAMES[config.guidance] + (("heading_lead",) if config.observe_lead else ())
-        beams = beam_names(config.ray_angles)
-        return {OBSERVATION_KEY: ObservationSpec((*beams, *names),
-                                                 (*(0.0 for _ in beams), *(bounds[n][0] for n in names)),
-                                                 (*(r for _ in beams), *(bounds[n][1] for n in names)))}
+        ranges = beam_names(config.ray_angles) + (memory_names() if config.scan_memory else ())
+        return {OBSERVATION_KEY: ObservationSpec((*ranges, *names),
+                                                 (*(0.0 for _ in ranges), *(bounds[n][0] for n in names)),
+                                                 (*(r for _ in ranges), *(bounds[n][1] for n in names)))}
+
+    def _make_planner(self) -> ArcPlanner:
+        """The plan guide's planner, predicting this task's own controller and car."""
+        cfg, world, params = self.config, self.world, self.world.car.params
+        model = ArcModel(turns=tuple(_TURN[a] * cfg.turn for a in (KEEP, RIGHT, LEFT)), speed=cfg.speed,
+                         decision_period=cfg.decision_period, steer_gain=cfg.steer_gain,
+                         max_heading_lead=cfg.max_heading_lead, wheelbase=params.wheelbase,
+                         max_steer=params.max_steer, rear_axle=params.rear_axle,
+                         front=float(world.footprint[:, 0].max()), rear=float(world.footprint[:, 0].min()),
+                         half_width=float(np.abs(world.footprint[:, 1]).max()))
+        return ArcPlanner(model, horizon=cfg.plan_horizon, margin=cfg.plan_margin)
 
     # --- episodes ---------------------------------------------------------------------
 
@@ -346,6 +383,8 @@ class RayTask(TaskBase):
         yaw = float(heading[0]) + rng.uniform(-cfg.start_heading, cfg.start_heading)
         world.car.place(world.data, x, y, yaw, cfg.speed)
         self._place_obstacles(rng, np.array([x, y]))
+        if self._memory is not None:
+            self._memory.clear()
         self.speed_pid.reset()
         self._heading_command = yaw
         self._choose_goal(rng, np.array([x, y]))
@@ -476,9 +515,15 @@ class RayTask(TaskBase):
         """The guide's action now: the turn (KEEP, RIGHT or LEFT) whose heading command, clamped as
         :meth:`controls` clamps it, lies nearest the heading the guide wants: the bearing to the
         route's look-ahead point, or (``guide="gap"``) the free heading nearest it as the beams
-        last read (:func:`~mjdrive.tasks.gap_follow.gap_heading`)."""
+        last read (:func:`~mjdrive.tasks.gap_follow.gap_heading`); with ``guide="plan"``, the
+        planner's first action (:class:`~mjdrive.tasks.arc_planner.ArcPlanner`)."""
         cfg = self.config
-        x, y, yaw = self.world.car.pose(self.world.data)
+        pose = self.world.car.pose(self.world.data)
+        x, y, yaw = pose
+        if self.planner is not None:
+            goal = to_car(self._route_point[None, :], pose)[0]
+            return (KEEP, RIGHT, LEFT)[self.planner.plan(self._obstacle_points(pose), goal,
+                                                          wrap_angle(self._heading_command - yaw))]
         wanted = wrap_angle(np.arctan2(self._route_point[1] - y, self._route_point[0] - x) - yaw)  # car frame
         if cfg.guide == "gap":
             wanted = gap_heading(self._ranges, self._beam_angles, wanted, cfg.ray_range, cfg.gap_half_width,
@@ -486,6 +531,12 @@ class RayTask(TaskBase):
         lead = wrap_angle(self._heading_command - yaw)
         errors = [abs(wrap_angle(self._clamped(lead + _TURN[a] * cfg.turn) - wanted)) for a in (KEEP, RIGHT, LEFT)]
         return (KEEP, RIGHT, LEFT)[int(np.argmin(errors))]  # ties keep the heading
+
+    def _obstacle_points(self, pose: np.ndarray) -> np.ndarray:
+        """The points (car frame, shape (P, 2)) the beams last hit, or all the scan memory holds."""
+        if self._memory is not None:
+            return self._memory.points(pose)
+        return hit_points(self._ranges, self._beam_angles, self.config.ray_range, self.world.ego_front)
 
     # --- control and sensing ------------------------------------------------------------
 
@@ -522,13 +573,19 @@ class RayTask(TaskBase):
 
     def observe(self) -> dict[str, np.ndarray]:
         """The beams' ranges (m, one per ``ray_angles``), the bearing (rad, + = left) and the distance (m) to the destination
-        (or to the route's look-ahead point and along the route, see ``config.guidance``), and with
+        (or to the route's look-ahead point and along the route, see ``config.guidance``), with
+        ``config.scan_memory`` the remembered hits' ring (m, after the beams), and with
         ``config.observe_lead`` the heading command's lead over the car's heading (rad, + = left)."""
         world = self.world
         x, y, yaw = world.car.pose(world.data)
         dx, dy = self.goal - np.array([x, y])
         self._ranges = self.rig.rays()
         values = dict(zip(self._beam_names, self._ranges, strict=True))
+        if self._memory is not None:
+            pose = np.array([x, y, yaw])
+            self._memory.add(hit_points(self._ranges, self._beam_angles, self.config.ray_range, world.ego_front), pose)
+            ring = polar_ranges(self._memory.points(pose), MEMORY_SECTORS, self.config.ray_range)
+            values.update(zip(memory_names(), ring, strict=True))
         values["bearing"] = float(wrap_angle(np.arctan2(dy, dx) - yaw))
         values["distance"] = float(np.hypot(dx, dy))
         if self.config.guidance != "bearing":

@@ -1,0 +1,139 @@
+"""Planning over the ray task's own turns: the car's footprint swept along each sequence of actions.
+
+The gap-following rule (:mod:`mjdrive.tasks.gap_follow`) weighs straight corridors from the
+bumper, while the car follows arcs (the heading command turns 20 degrees per decision and the
+car steers after it), and its body, 4.5 m long, sweeps where no beam from the bumper looks.
+This planner rolls the task's own controller forward instead: for every sequence of
+``horizon`` actions (3^horizon of them) it predicts the car's poses with a kinematic bicycle
+model driven as the task drives it (the command's lead, the steering gain, the speed held),
+sweeps the car's footprint, grown by ``margin``, along them, and keeps the sequences whose
+footprint covers none of the obstacle points. Of those, it takes the one that ends with the
+bumper nearest the goal point (the route's look-ahead point), a small cost per turn breaking
+ties towards keeping the heading; where none is clear, the one that stays clear longest.
+Only the first action is driven; the next decision plans again (receding horizon).
+
+Everything is in the car's frame at the moment of planning: origin at the chassis origin,
+x forward, y to the left (m); angles in radians, + = left.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ArcModel:
+    """How the ray task drives, as the planner predicts it (SI units).
+
+    ``turns`` (rad, one per action) is how much each action turns the heading command;
+    ``rear_axle`` (m, x in the car frame) is the point the bicycle model moves; ``front``,
+    ``rear`` and ``half_width`` (m) bound the footprint in the car frame."""
+
+    turns: tuple[float, ...]
+    speed: float
+    decision_period: float
+    steer_gain: float          # steer (of [-1, 1]) per rad of the command's lead
+    max_heading_lead: float    # rad
+    wheelbase: float
+    max_steer: float           # rad: the road wheels' angle at |steer| = 1
+    rear_axle: float
+    front: float
+    rear: float
+    half_width: float
+
+
+class ArcPlanner:
+    """Receding-horizon planning over ``model.turns``; see the module docstring.
+
+    ``horizon`` decisions are looked ahead (3 actions: 27 sequences at 3, 81 at 4);
+    ``margin`` (m) grows the footprint on every side; ``step`` (s) is the model's
+    integration step and the spacing of the poses checked."""
+
+    TURN_COST = 0.02  # m of goal distance one turn is worth: ties go to keeping the heading
+
+    def __init__(self, model: ArcModel, horizon: int = 4, margin: float = 0.3, step: float = 0.1):
+        self.model = model
+        self.margin = margin
+        self.sequences = np.array(list(itertools.product(range(len(model.turns)), repeat=horizon)))  # (S, horizon)
+        self._turns = np.asarray(model.turns)[self.sequences]  # (S, horizon) rad
+        self._steps_per_decision = max(1, int(round(model.decision_period / step)))
+        self._dt = model.decision_period / self._steps_per_decision
+        self._turning = (np.asarray(model.turns)[self.sequences] != 0.0).sum(axis=1)  # (S,) turns per sequence
+
+    def poses(self, lead: float) -> np.ndarray:
+        """The chassis origin's poses (x, y, yaw) along every sequence, shape (S, T, 3), from the
+        origin with the command ``lead`` rad ahead of the heading now; T = horizon x steps."""
+        m = self.model
+        count = len(self.sequences)
+        x, y, yaw = np.full(count, m.rear_axle), np.zeros(count), np.zeros(count)  # the rear axle's pose
+        leads = np.full(count, lead)
+        poses = []
+        for decision in range(self._turns.shape[1]):
+            leads = np.clip(leads + self._turns[:, decision], -m.max_heading_lead, m.max_heading_lead)
+            for _ in range(self._steps_per_decision):
+                steer = np.clip(m.steer_gain * leads, -1.0, 1.0)
+                yaw_rate = m.speed * np.tan(steer * m.max_steer) / m.wheelbase
+                x = x + m.speed * np.cos(yaw) * self._dt
+                y = y + m.speed * np.sin(yaw) * self._dt
+                yaw = yaw + yaw_rate * self._dt
+                leads = leads - yaw_rate * self._dt
+                poses.append(np.stack([x - m.rear_axle * np.cos(yaw), y - m.rear_axle * np.sin(yaw), yaw], axis=-1))
+        return np.stack(poses, axis=1)
+
+    def clear_steps(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """How many of each sequence's poses (:meth:`poses`, shape (S, T, 3), every sequence's)
+        come before its grown footprint first covers one of ``points`` (shape (P, 2)): T where
+        none does. Shape (S,).
+
+        Sequences that begin alike share their first poses, so each decision's poses are checked
+        once per distinct beginning (3 + 9 + 27 + 81 of them over four decisions, not 4 x 81)."""
+        count, steps = poses.shape[:2]
+        if len(points) == 0:
+            return np.full(count, steps)
+        horizon, per = self.sequences.shape[1], self._steps_per_decision
+        covered = []
+        for decision in range(horizon):
+            block = len(self.model.turns) ** (horizon - decision - 1)  # sequences sharing a beginning
+            shared = poses[::block, decision * per:(decision + 1) * per]
+            covered.append(np.repeat(self._covers(shared, points), block, axis=0))
+        covered = np.concatenate(covered, axis=1)  # (S, T)
+        return np.where(covered.any(axis=1), covered.argmax(axis=1), steps)
+
+    def _covers(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Whether the grown footprint at each of ``poses`` (shape (N, K, 3)) covers any of
+        ``points`` (shape (P, 2)). Shape (N, K)."""
+        m = self.model
+        dx = points[None, None, :, 0] - poses[..., 0:1]  # (N, K, P)
+        dy = points[None, None, :, 1] - poses[..., 1:2]
+        cos, sin = np.cos(poses[..., 2:3]), np.sin(poses[..., 2:3])
+        along = cos * dx + sin * dy
+        across = np.abs(cos * dy - sin * dx)
+        return ((along < m.front + self.margin) & (along > m.rear - self.margin)
+                & (across < m.half_width + self.margin)).any(axis=2)
+
+    def plan(self, points: np.ndarray, goal: np.ndarray, lead: float) -> int:
+        """The first action of the best sequence: clear of ``points`` (shape (P, 2), the
+        obstacles' points) all the way and ending with the bumper nearest ``goal`` (shape
+        (2,)), for a command ``lead`` rad ahead of the heading (see the module docstring)."""
+        poses = self.poses(lead)
+        clear = self.clear_steps(poses, self._near(points))
+        end = poses[:, -1]
+        bumper = end[:, :2] + self.model.front * np.stack([np.cos(end[:, 2]), np.sin(end[:, 2])], axis=-1)
+        cost = np.hypot(*(goal[None, :] - bumper).T) + self.TURN_COST * self._turning
+        whole = clear == poses.shape[1]
+        if whole.any():
+            best = np.argmin(np.where(whole, cost, np.inf))
+        else:  # nothing is clear: the sequence that stays clear longest, the goal breaking ties
+            best = np.lexsort((cost, -clear))[0]
+        return int(self.sequences[best, 0])
+
+    def _near(self, points: np.ndarray) -> np.ndarray:
+        """The points any sequence's footprint can reach (the box the horizon's poses stay in)."""
+        m = self.model
+        reach = m.speed * m.decision_period * self.sequences.shape[1] + m.front + self.margin
+        keep = ((points[:, 0] > m.rear - self.margin) & (points[:, 0] < reach)
+                & (np.abs(points[:, 1]) < reach))
+        return points[keep]
