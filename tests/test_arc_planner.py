@@ -58,13 +58,15 @@ def test_the_planner_swerves_round_a_cone_on_its_line_and_not_into_one_beside_it
 
 
 def test_with_nothing_clear_the_planner_takes_the_path_that_stays_clear_longest(planner):
-    wall = np.array([[4.0, y] for y in np.arange(-3.0, 3.05, 0.1)])  # across the road 1.7 m from the bumper
-    wall = np.vstack([wall, [[x, 3.0] for x in np.arange(-2.0, 4.0, 0.1)], [[x, -3.0] for x in np.arange(-2.0, 4.0, 0.1)]])
-    poses = planner.poses(lead=0.0)
-    clear = planner.clear_steps(poses, wall)
+    across = np.arange(-3.0, 3.05, 0.1)
+    wall = np.column_stack([4.5 + 0.5 * across, across])  # across the road, nearer on the right (3 m to 6 m ahead)
+    sides = [[x, y] for x in np.arange(-2.0, 7.0, 0.1) for y in (-3.0, 3.0)]
+    boxed = np.vstack([wall, sides])
+    clear = planner.clear_steps(planner.poses(lead=0.0), boxed)
     assert clear.max() < 16  # boxed in
-    best = planner.plan(wall, np.array([12.0, 0.0]), lead=0.0)
-    assert clear[planner.sequences[:, 0] == best].max() == clear.max()
+    longest = [clear[planner.sequences[:, 0] == action].max() for action in (KEEP, RIGHT, LEFT)]
+    assert longest[2] > max(longest[0], longest[1])  # turning left, towards the wall's far end, lasts longest
+    assert planner.plan(boxed, np.array([12.0, -5.0]), lead=0.0) == LEFT  # though the goal lies to the right
 
 
 def test_the_scan_memory_keeps_a_hit_in_place_as_the_car_drives_past_it():

@@ -16,7 +16,7 @@ from mjdrive.sensors import BEAM_RAY_SPACING, beam_rays
 from mjdrive.tasks import RayConfig, make_task
 from mjdrive.tasks.base import COMPLETED, RUNNING
 from mjdrive.tasks.gap_follow import free_lengths, gap_heading
-from mjdrive.tasks.rays import KEEP, LEFT, OBSERVATION_KEY, RIGHT, RayTask, fan_angles
+from mjdrive.tasks.rays import KEEP, LEFT, OBSERVATION_KEY, RIGHT, RayTask, fan_angles, memory_names
 from mjdrive.tasks.scan_memory import hit_points
 
 ROUTE = RayConfig(parked_cars=0, cones=0, guidance="route", progress="route", goal=(2, 1))
@@ -371,26 +371,29 @@ def test_the_scan_memory_keeps_a_cone_beside_the_body_after_the_beams_have_passe
     scan = fan_angles(90.0, 3.0)
     remembering = make_task("rays", replace(ROUTE, cones=1, ray_angles=scan, scan_memory=6))
     try:
-        remembering.reset(0)
-        world = remembering.world
-        world.set_cone_positions(np.array([[100.0 + world.ego_front + 2.0, -3.25]]))  # ahead, 1.5 m right of the line
-        place(remembering, 100.0, -1.75, 0.0)
-        remembering._heading_command = 0.0
-        mujoco.mj_forward(world.model, world.data)
-        remembering.observe()
-        for _ in range(3):  # 3.6 m on: the cone is beside the car, behind its bumper
-            result = remembering.step(KEEP)
-        names = remembering.observation_specs[OBSERVATION_KEY].names
-        observation = dict(zip(names, result.observations[OBSERVATION_KEY], strict=True))
-        x, y, _ = world.car.pose(world.data)
-        cone = np.array([100.0 + world.ego_front + 2.0 - x, -3.25 - y])
-        assert cone[0] < world.ego_front  # behind the bumper the beams start from
-        beams = np.array([observation[f"ray_{a + 0.0:+.0f}deg"] for a in np.degrees(scan)])
-        seen = hit_points(beams, np.array(scan), 20.0, world.ego_front)
-        assert np.hypot(*(seen - cone).T).min() > 0.5  # no beam reads it (the -90 degree beam reads the curb)
-        sector = f"memory_{np.degrees(np.arctan2(cone[1], cone[0])) // 5 * 5 + 2.5:+04.0f}deg"
-        assert observation[sector] == pytest.approx(np.hypot(*cone), abs=0.2)  # the ring still holds it
-        assert sum(v < 20.0 for k, v in observation.items() if k.startswith("memory_")) >= 2  # cone and curb
+        rings = {}
+        for cone in (True, False):
+            remembering.reset(0)
+            world = remembering.world
+            cone_xy = np.array([100.0 + world.ego_front + 2.0, -3.25])  # ahead, 1.5 m right of the car's line
+            world.set_cone_positions(cone_xy[None, :], active=np.array([cone]))
+            place(remembering, 100.0, -1.75, 0.0)
+            remembering._heading_command = 0.0
+            mujoco.mj_forward(world.model, world.data)
+            remembering.observe()
+            for _ in range(3):  # 3.6 m on: the cone is beside the car, behind its bumper
+                result = remembering.step(KEEP)
+            names = remembering.observation_specs[OBSERVATION_KEY].names
+            observation = dict(zip(names, result.observations[OBSERVATION_KEY], strict=True))
+            x, y, _ = world.car.pose(world.data)
+            local = cone_xy - np.array([x, y])  # the car heads east: car frame = world axes
+            beams = np.array([observation[f"ray_{a + 0.0:+.0f}deg"] for a in np.degrees(scan)])
+            rings[cone] = np.array([observation[name] for name in memory_names()])
+        assert local[0] < world.ego_front  # behind the bumper the beams start from
+        assert np.hypot(*(hit_points(beams, np.array(scan), 20.0, world.ego_front) - local).T).min() > 0.5  # no beam reads it
+        sector = int(np.floor((np.arctan2(local[1], local[0]) + np.pi) / np.radians(5.0)))
+        assert rings[True][sector] == pytest.approx(np.hypot(*local), abs=0.2)  # the ring still holds it
+        assert rings[False][sector] > rings[True][sector] + 0.3  # without the cone: the curb, farther off
     finally:
         remembering.close()
 
@@ -398,8 +401,8 @@ def test_the_scan_memory_keeps_a_cone_beside_the_body_after_the_beams_have_passe
 def test_the_plan_guide_drives_round_a_cone_on_its_line_that_the_route_guide_hits():
     scan = fan_angles(90.0, 3.0)
     outcomes = {}
-    for guide in ("route", "plan"):
-        task = make_task("rays", replace(ROUTE, cones=1, ray_angles=scan, scan_memory=6, guide=guide))
+    for guide, memory in (("route", 6), ("plan", 0), ("plan", 6)):  # the plan guide on the beams, then on the memory
+        task = make_task("rays", replace(ROUTE, cones=1, ray_angles=scan, scan_memory=memory, guide=guide))
         try:
             task.reset(0)
             world = task.world
@@ -412,11 +415,12 @@ def test_the_plan_guide_drives_round_a_cone_on_its_line_that_the_route_guide_hit
                 result = task.step(task.guide_action())
                 if result.terminated:
                     break
-            outcomes[guide] = (task._hit, float(world.car.pose(world.data)[0]))
+            outcomes[guide, memory] = (task._hit, float(world.car.pose(world.data)[0]))
         finally:
             task.close()
-    assert outcomes["route"][0]  # the route guide does not see it
-    assert not outcomes["plan"][0] and outcomes["plan"][1] > 120.0  # the plan guide passed it
+    assert outcomes["route", 6][0]  # the route guide does not see it
+    for memory in (0, 6):
+        assert not outcomes["plan", memory][0] and outcomes["plan", memory][1] > 120.0  # the plan guide passed it
 
 
 @pytest.mark.parametrize("field, value", [("guide", "nearest"), ("gap_half_width", 0.1), ("gap_clearance", 25.0),

@@ -32,17 +32,17 @@ class ArcModel:
     ``rear_axle`` (m, x in the car frame) is the point the bicycle model moves; ``front``,
     ``rear`` and ``half_width`` (m) bound the footprint in the car frame."""
 
-    turns: tuple[float, ...]
-    speed: float
-    decision_period: float
+    turns: tuple[float, ...]   # rad per action
+    speed: float               # m/s, held fixed
+    decision_period: float     # s per action
     steer_gain: float          # steer (of [-1, 1]) per rad of the command's lead
     max_heading_lead: float    # rad
-    wheelbase: float
+    wheelbase: float           # m
     max_steer: float           # rad: the road wheels' angle at |steer| = 1
-    rear_axle: float
-    front: float
-    rear: float
-    half_width: float
+    rear_axle: float           # m, x in the car frame (negative: behind the origin)
+    front: float               # m, x of the footprint's front
+    rear: float                # m, x of its rear (negative)
+    half_width: float          # m
 
 
 class ArcPlanner:
@@ -65,7 +65,8 @@ class ArcPlanner:
 
     def poses(self, lead: float) -> np.ndarray:
         """The chassis origin's poses (x, y, yaw) along every sequence, shape (S, T, 3), from the
-        origin with the command ``lead`` rad ahead of the heading now; T = horizon x steps."""
+        origin with the command ``lead`` rad ahead of the heading now: one pose per ``step`` s
+        from ``step`` s on (the pose now is not among them), T = horizon x steps per decision."""
         m = self.model
         count = len(self.sequences)
         x, y, yaw = np.full(count, m.rear_axle), np.zeros(count), np.zeros(count)  # the rear axle's pose
@@ -131,9 +132,11 @@ class ArcPlanner:
         return int(self.sequences[best, 0])
 
     def _near(self, points: np.ndarray) -> np.ndarray:
-        """The points any sequence's footprint can reach (the box the horizon's poses stay in)."""
+        """The points some sequence's grown footprint might reach: within the distance the car
+        drives over the horizon plus the footprint's farthest corner from the origin."""
         m = self.model
-        reach = m.speed * m.decision_period * self.sequences.shape[1] + m.front + self.margin
+        corner = np.hypot(m.front + self.margin, m.half_width + self.margin)
+        reach = m.speed * m.decision_period * self.sequences.shape[1] + corner
         keep = ((points[:, 0] > m.rear - self.margin) & (points[:, 0] < reach)
                 & (np.abs(points[:, 1]) < reach))
         return points[keep]

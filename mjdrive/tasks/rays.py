@@ -246,7 +246,9 @@ def fan_angles(half_angle: float, spacing: float) -> tuple[float, ...]:
 
 
 def memory_names() -> tuple[str, ...]:
-    """The observation's name of each sector of the scan memory's ring, by its centre's angle."""
+    """The observation's name of each sector of the scan memory's ring, by its centre's angle
+    (degrees on the half, printed to a whole degree: ``memory_-178deg``, ``memory_-172deg``, ...;
+    unique, kept as the shipped policy's inputs are named)."""
     return tuple(f"memory_{np.degrees(a) + 0.0:+04.0f}deg" for a in sector_centres(MEMORY_SECTORS))
 
 

@@ -3,7 +3,8 @@
 The beams look forward from the front bumper, so a cone the car is passing leaves the scan
 while the car's body, 4.5 m long, still has it beside it; and at a few metres a 0.14 m cone
 can fall between beams 3 degrees apart for a decision or two. :class:`ScanMemory` keeps the
-hits of the last few scans in the world frame (the car's own pose places them: odometry) and
+hits of the last few scans in the world frame (the car's own pose places them, exact as the
+simulator gives it: no odometry drift) and
 gives them back in the car's frame now; :func:`polar_ranges` folds them into a ring of ranges
 around the car (the nearest point per sector of a full turn), the fixed-size input a policy
 reads. A local map of the kind mobile robots keep from a lidar's scans.
@@ -22,7 +23,8 @@ import numpy as np
 def hit_points(ranges: np.ndarray, angles: np.ndarray, max_range: float, origin_x: float) -> np.ndarray:
     """The points (shape (P, 2), car frame) where the beams (``ranges`` and ``angles``, shape (B,))
     hit something: those reading less than ``max_range``; the beams start ``origin_x`` m ahead of
-    the chassis origin (the front bumper)."""
+    the chassis origin (the front bumper). Each hit is placed on its beam's centre line: for a
+    wide beam (``beam_width``) the ray that read it may lie up to half the width aside."""
     hit = ranges < max_range - 1e-6
     return np.stack([origin_x + ranges[hit] * np.cos(angles[hit]), ranges[hit] * np.sin(angles[hit])], axis=-1)
 
@@ -66,7 +68,8 @@ def polar_ranges(points: np.ndarray, sectors: int, max_range: float) -> np.ndarr
     """The distance (m) from the car frame's origin to the nearest of ``points`` (shape (P, 2))
     in each of ``sectors`` equal sectors of a full turn, the first centred just above -pi
     (behind, on the right) and counting to the left; ``max_range`` where a sector holds none
-    nearer. Shape (sectors,)."""
+    nearer (so a hit ahead beyond ``max_range`` from the origin, though read by a beam from
+    the bumper, drops out of the ring). Shape (sectors,)."""
     ranges = np.full(sectors, float(max_range))
     if len(points):
         sector = np.floor((np.arctan2(points[:, 1], points[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int)
