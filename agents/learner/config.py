@@ -399,6 +399,8 @@ RAY_CONFIGS["scan61_gap05_h256_margin10_x2"] = (*RAY_CONFIGS["scan61_gap05_h256_
 RAY_CONFIGS["scan61_mem6_plan_margin"] = (*RAY_CONFIGS["scan61_route_lead"], "task.scan_memory=6", "task.guide=plan",
                                           "task.guide_reward=0.5", "dqn.hidden=256,256", "dqn.guide_margin_weight=1.0")
 RAY_CONFIGS["scan61_mem6_plan_margin10"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "dqn.guide_margin_weight=10.0")
+# _plan3 looks three decisions ahead (27 sequences) in place of four (81): a cheaper guide, for the time budget.
+RAY_CONFIGS["scan61_mem6_plan3_margin"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "task.plan_horizon=3")
 
 
 @dataclass(frozen=True)
