@@ -61,7 +61,7 @@ class ArcPlanner:
         self._turns = np.asarray(model.turns)[self.sequences]  # (S, horizon) rad
         self._steps_per_decision = max(1, int(round(model.decision_period / step)))
         self._dt = model.decision_period / self._steps_per_decision
-        self._turning = (np.asarray(model.turns)[self.sequences] != 0.0).sum(axis=1)  # (S,) turns per sequence
+        self._turning = (self._turns != 0.0).sum(axis=1)  # (S,) turns per sequence
 
     def poses(self, lead: float) -> np.ndarray:
         """The chassis origin's poses (x, y, yaw) along every sequence, shape (S, T, 3), from the

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjdrive.tasks.scan_memory import hit_points
+
 CANDIDATE_HEADINGS = np.radians(np.arange(-60.0, 60.5, 2.0))  # rad: the headings the rule weighs
 
 
@@ -23,8 +25,7 @@ def free_lengths(ranges: np.ndarray, angles: np.ndarray, headings: np.ndarray, m
     lies within ``half_width`` of its line: ``max_range`` where nothing does. ``ranges`` (shape
     (B,), m) are the beams' readings at ``angles`` (shape (B,)); a reading of ``max_range`` hit
     nothing."""
-    hit = ranges < max_range - 1e-6
-    x, y = ranges[hit] * np.cos(angles[hit]), ranges[hit] * np.sin(angles[hit])  # (P,) points ahead
+    x, y = hit_points(ranges, angles, max_range, origin_x=0.0).T  # (P,) each: the hits, from the bumper
     cos, sin = np.cos(headings)[:, None], np.sin(headings)[:, None]
     along = x[None, :] * cos + y[None, :] * sin          # (H, P): each point along each heading
     across = np.abs(-x[None, :] * sin + y[None, :] * cos)

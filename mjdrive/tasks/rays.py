@@ -309,6 +309,7 @@ class RayTask(TaskBase):
         self._beam_angles = np.array(cfg.ray_angles)
         self._ranges = np.full(len(cfg.ray_angles), cfg.ray_range)  # m: the beams' last readings
         self._memory = ScanMemory(cfg.scan_memory) if cfg.scan_memory else None
+        self._obstacles = np.zeros((0, 2))  # m, car frame: the hits last observed (or remembered), the plan guide's
         network = make_town(cfg.town)
         _check_input_bounds(cfg, network, network.street_graph)  # before the scene is compiled
         self.world = world = World(network, mocap_cars=cfg.parked_cars, cones=cfg.cones,
@@ -518,13 +519,14 @@ class RayTask(TaskBase):
         :meth:`controls` clamps it, lies nearest the heading the guide wants: the bearing to the
         route's look-ahead point, or (``guide="gap"``) the free heading nearest it as the beams
         last read (:func:`~mjdrive.tasks.gap_follow.gap_heading`); with ``guide="plan"``, the
-        planner's first action (:class:`~mjdrive.tasks.arc_planner.ArcPlanner`)."""
+        planner's first action (:class:`~mjdrive.tasks.arc_planner.ArcPlanner`) on the hits last
+        observed (or remembered, with ``scan_memory``)."""
         cfg = self.config
         pose = self.world.car.pose(self.world.data)
         x, y, yaw = pose
         if self.planner is not None:
             goal = to_car(self._route_point[None, :], pose)[0]
-            return (KEEP, RIGHT, LEFT)[self.planner.plan(self._obstacle_points(pose), goal,
+            return (KEEP, RIGHT, LEFT)[self.planner.plan(self._obstacles, goal,
                                                           wrap_angle(self._heading_command - yaw))]
         wanted = wrap_angle(np.arctan2(self._route_point[1] - y, self._route_point[0] - x) - yaw)  # car frame
         if cfg.guide == "gap":
@@ -533,12 +535,6 @@ class RayTask(TaskBase):
         lead = wrap_angle(self._heading_command - yaw)
         errors = [abs(wrap_angle(self._clamped(lead + _TURN[a] * cfg.turn) - wanted)) for a in (KEEP, RIGHT, LEFT)]
         return (KEEP, RIGHT, LEFT)[int(np.argmin(errors))]  # ties keep the heading
-
-    def _obstacle_points(self, pose: np.ndarray) -> np.ndarray:
-        """The points (car frame, shape (P, 2)) the beams last hit, or all the scan memory holds."""
-        if self._memory is not None:
-            return self._memory.points(pose)
-        return hit_points(self._ranges, self._beam_angles, self.config.ray_range, self.world.ego_front)
 
     # --- control and sensing ------------------------------------------------------------
 
@@ -583,10 +579,13 @@ class RayTask(TaskBase):
         dx, dy = self.goal - np.array([x, y])
         self._ranges = self.rig.rays()
         values = dict(zip(self._beam_names, self._ranges, strict=True))
+        if self.planner is not None or self._memory is not None:
+            self._obstacles = hit_points(self._ranges, self._beam_angles, self.config.ray_range, world.ego_front)
         if self._memory is not None:
             pose = np.array([x, y, yaw])
-            self._memory.add(hit_points(self._ranges, self._beam_angles, self.config.ray_range, world.ego_front), pose)
-            ring = polar_ranges(self._memory.points(pose), MEMORY_SECTORS, self.config.ray_range)
+            self._memory.add(self._obstacles, pose)
+            self._obstacles = self._memory.points(pose)
+            ring = polar_ranges(self._obstacles, MEMORY_SECTORS, self.config.ray_range)
             values.update(zip(memory_names(), ring, strict=True))
         values["bearing"] = float(wrap_angle(np.arctan2(dy, dx) - yaw))
         values["distance"] = float(np.hypot(dx, dy))
