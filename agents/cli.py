@@ -90,6 +90,8 @@ def _rollout_parser(sub) -> None:
     p.add_argument("--driving", default=None, help="supervisor: driving policy file (default: shipped)")
     p.add_argument("--avoidance", action="store_true",
                    help="highway, multilane: add seed 004's collision-avoidance layer")
+    p.add_argument("--shield", action="store_true",
+                   help="rays: let the policy choose only among the actions its planner keeps clear longest")
     _threads(p)
 
 
@@ -118,10 +120,10 @@ def _run_rollout(args) -> int:
 def _check_rollout_flags(args) -> None:
     """A flag that does not apply to the chosen policy is an error that says so."""
     given = {"--checkpoint": args.checkpoint is not None, "--braking": args.braking is not None,
-             "--driving": args.driving is not None, "--avoidance": args.avoidance}
+             "--driving": args.driving is not None, "--avoidance": args.avoidance, "--shield": args.shield}
     applies = {"--checkpoint": args.policy not in ("classical", "supervisor"),
                "--braking": args.policy == "supervisor", "--driving": args.policy == "supervisor",
-               "--avoidance": args.policy in ("highway", "multilane")}
+               "--avoidance": args.policy in ("highway", "multilane"), "--shield": args.policy == "rays"}
     wrong = [flag for flag, on in given.items() if on and not applies[flag]]
     if wrong:
         raise ValueError(f"{', '.join(wrong)} does not apply to `mjdrive rollout --policy {args.policy}`")
@@ -139,6 +141,11 @@ def _rollout_policy(task, args):
         from agents.rules.avoidance import AvoidanceConfig, AvoidanceLayer
 
         policy.actor = AvoidanceLayer(policy.actor, AvoidanceConfig(enabled=True))
+    if args.shield:
+        from agents.rules.ray_shield import RayShield, shield_config
+
+        policy.actor = RayShield(policy.actor)
+        policy.config = shield_config(task.name, policy.config)
     return policy
 
 

@@ -24,6 +24,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from agents.learner.policies import Policy
+from agents.rules.ray_shield import SHIELDED_KEY
 from agents.rules.supervisor import ACTORS
 from mjdrive.envs import make_env
 from mjdrive.roads.town import STRAIGHT_ROUTES
@@ -203,7 +204,8 @@ def rays_overlay(td, task, side: int):
     panel = rays_panel(np.array([values[n] for n in names[:beams]]), task.rig.config.ray_angles, task.config.ray_range,
                        values["route_bearing" if route else "bearing"], values["route_distance" if route else "distance"],
                        side, "route" if route else "goal", memory=memory)
-    return "\n".join([_head(task), f"action: {RAY_ACTIONS[action]}", _q_values(td)]), panel
+    shielded = " (shield)" if bool(td.get(SHIELDED_KEY, torch.zeros(1, dtype=torch.bool))[0]) else ""
+    return "\n".join([_head(task), f"action: {RAY_ACTIONS[action]}{shielded}", _q_values(td)]), panel
 
 
 def _head(task) -> str:

@@ -105,10 +105,12 @@ REGISTRY: dict[str, TaskRecord] = {record.name: record for record in (
     TaskRecord("pixels", PixelTrainConfig, COMPLETED, _SENSOR_COLUMNS, EpisodesEvaluation(baseline=True, latency=True),
                POLICY_DIR / "pixels_masks64_ddqn_seed0.pt", film_task=pixels_film_task, film_overlay=pixels_overlay,
                routes=True, summary="seed 003's camera policy beside uniform-random steering on the same episodes"),
-    TaskRecord("rays", RayTrainConfig, COMPLETED, tuple(c for c in _SENSOR_COLUMNS if c != "mean_abs_d"),
-               EpisodesEvaluation(baseline=True), POLICY_DIR / "rays_scan61_mem6_plan_margin_dqn_seed1.pt",
+    TaskRecord("rays", RayTrainConfig, COMPLETED,
+               (*(c for c in _SENSOR_COLUMNS if c != "mean_abs_d"), "interventions"),
+               EpisodesEvaluation(baseline=True, shield=True), POLICY_DIR / "rays_scan61_mem6_plan_margin_dqn_seed1.pt",
                evaluation_task=_corner_start, film_task=rays_film_task, film_overlay=rays_overlay,
-               summary="seed 001's ray policy from the town's corner beside uniform-random actions"),
+               summary="seed 001's ray policy from the town's corner beside uniform-random actions; "
+                       "--shield: each also behind the ray shield"),
 )}
 
 

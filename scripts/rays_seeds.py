@@ -14,10 +14,12 @@ Rerun with:
 
     python scripts/rays_seeds.py [--configs route_lead_guide] [--algos dqn ddqn] [--seeds 0 1 2]
         [--episodes 50] [--eval-seed 2024] [--starts corner far_corner] [--jobs 2] [--policy last|best]
+        [--shield]
 
 ``--policy best`` evaluates each run's best.pt (the best of its in-training evaluations, whose
 episodes are drawn from the run's seed + 1000003, not from ``--eval-seed``) in place of its last
-policy, policy.pt. Training and evaluation run in ``--jobs`` processes at once (one core each).
+policy, policy.pt. ``--shield`` evaluates each policy behind the ray shield (``mjdrive eval rays
+--shield``: :mod:`agents.rules.ray_shield`) and adds its interventions per episode. Training and evaluation run in ``--jobs`` processes at once (one core each).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from agents.learner.config import RAY_CONFIGS
 from agents.learner.experiments import POLICY_FILES, evaluate_all, run_table, sweep_arguments, train_all, train_run
 from agents.learner.policies import Policy
 from agents.registry import record
+from agents.rules.ray_shield import SHIELDED_KEY
 from mjdrive.files import write_text_atomically
 
 RUNS = Path("runs")
@@ -53,23 +56,29 @@ def train(config: str, algo: str, seed: int) -> None:
     train_run("rays", algo, seed, run_dir(config, algo, seed), list(RAY_CONFIGS[config]))
 
 
-def evaluate(config: str, algo: str, seed: int, start: str, episodes: int, eval_seed: int, which: str) -> dict:
+def evaluate(config: str, algo: str, seed: int, start: str, episodes: int, eval_seed: int, which: str,
+             shield: bool) -> dict:
     """Success, collision and departure rates and mean length (decisions) of the run's ``which``
-    policy from ``start``; cached in the run directory."""
-    mark = "" if which == "last" else "_best"
+    policy from ``start`` (behind the ray shield, with its interventions per episode, where
+    ``shield``); cached in the run directory."""
+    mark = ("" if which == "last" else "_best") + ("_shield" if shield else "")
     cache = run_dir(config, algo, seed) / f"rays_{start}_{episodes}{eval_seed_suffix(eval_seed)}{mark}.json"
     if cache.exists():
         return json.loads(cache.read_text())
     task = record("rays")
     policy = Policy.load("rays", run_dir(config, algo, seed) / POLICY_FILES[which])
     policy.config = replace(task.evaluation_task(policy.config), start=start)
-    env, actor = EpisodeJob(policy).build(1)  # as mjdrive eval runs it
+    env, actor = EpisodeJob(policy, shield=shield).build(1)  # as mjdrive eval runs it
     try:
-        summary = summarise(run_episodes(env, actor, episode_seeds(eval_seed, episodes)), task.success)
+        done = run_episodes(env, actor, episode_seeds(eval_seed, episodes), keys=(SHIELDED_KEY,) if shield else ())
     finally:
         env.close()
+    interventions = sum(int(e.trace[SHIELDED_KEY].sum()) for e in done) if shield else None
+    summary = summarise(done, task.success, interventions)
     scores = {"success": summary.success, "collisions": summary.collisions, "departures": summary.departures,
               "length": summary.mean_length}
+    if shield:
+        scores["interventions"] = summary.interventions
     write_text_atomically(cache, json.dumps(scores))
     return scores
 
@@ -78,25 +87,28 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sweep_arguments(parser, RAY_CONFIGS, ["route_lead_guide"], episodes=50)
     parser.add_argument("--starts", nargs="+", choices=STARTS, default=list(STARTS))
+    parser.add_argument("--shield", action="store_true", help="evaluate each policy behind the ray shield")
     args = parser.parse_args()
     RUNS.mkdir(exist_ok=True)
     runs = [(c, a, s) for c in args.configs for a in args.algos for s in args.seeds]
     train_all(train, runs, args.jobs)
     jobs = [(*run, start) for run in runs for start in args.starts]
-    scores = evaluate_all(evaluate, jobs, args.jobs, args.episodes, args.eval_seed, args.policy)
-    print(f"{args.policy} policies ({POLICY_FILES[args.policy]}); {args.episodes} episodes per start from seed "
-          f"{args.eval_seed}, the same for every policy; mean ± sample standard deviation over "
-          f"{len(args.seeds)} seeds, each seed in brackets")
-    print("| configuration | algorithm | start | " + " | ".join(label for _, label in MEASURES)
-          + " | length (decisions) |")
-    print("|---|---|---|" + "---|" * (len(MEASURES) + 1))
+    scores = evaluate_all(evaluate, jobs, args.jobs, args.episodes, args.eval_seed, args.policy, args.shield)
+    print(f"{args.policy} policies ({POLICY_FILES[args.policy]}){', behind the ray shield' if args.shield else ''}; "
+          f"{args.episodes} episodes per start from seed {args.eval_seed}, the same for every policy; mean ± "
+          f"sample standard deviation over {len(args.seeds)} seeds, each seed in brackets")
+    measures = [*MEASURES, ("length", "length (decisions)")]
+    if args.shield:
+        measures.append(("interventions", "shield interventions per episode"))
+    print("| configuration | algorithm | start | " + " | ".join(label for _, label in measures) + " |")
+    print("|---|---|---|" + "---|" * len(measures))
     for config in args.configs:
         for algo in args.algos:
             for start in args.starts:
                 cells = []
-                for key, _ in [*MEASURES, ("length", "")]:
+                for key, _ in measures:
                     values = np.array([scores[(config, algo, s, start)][key] for s in args.seeds])
-                    scale, unit = (1.0, "") if key == "length" else (100.0, " %")
+                    scale, unit = (1.0, "") if key in ("length", "interventions") else (100.0, " %")
                     each = ", ".join(f"{v * scale:.0f}" for v in values)
                     cells.append(f"{mean_and_spread(values * scale, unit)} ({each})")
                 print(f"| {config} | {algo} | {start} | " + " | ".join(cells) + " |", flush=True)

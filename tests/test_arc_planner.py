@@ -57,6 +57,23 @@ def test_the_planner_swerves_round_a_cone_on_its_line_and_not_into_one_beside_it
     assert planner.plan(np.zeros((0, 2)), np.array([6.0, -6.0]), lead=0.0) == RIGHT
 
 
+def test_each_actions_clearance_is_its_best_sequences_time_clear_of_the_hits(planner):
+    cone = np.array([[5.0, -0.2]])  # as above: keeping on reaches it within the horizon
+    poses = planner.poses(lead=0.0)
+    for margin in (0.3, 0.6):
+        clearance = planner.clearance(cone, lead=0.0, margin=margin)
+        clear = planner.clear_steps(poses, cone, margin)
+        for first in (KEEP, RIGHT, LEFT):  # 0.1 s per step checked
+            assert clearance[first] == pytest.approx(0.1 * clear[planner.sequences[:, 0] == first].max())
+    assert planner.horizon_time == pytest.approx(1.6)
+    clearance = planner.clearance(cone, lead=0.0)  # the planner's own margin, 0.3 m
+    assert clearance[KEEP] < 1.6 and clearance[LEFT] == pytest.approx(1.6)
+    assert np.allclose(planner.clearance(np.zeros((0, 2)), lead=0.0), 1.6)
+    side = np.array([[4.0, 1.5]])  # 0.6 m beside the left flank: clear at a 0.3 m margin, not at 0.7
+    assert planner.clearance(side, lead=0.0)[KEEP] == pytest.approx(1.6)
+    assert planner.clearance(side, lead=0.0, margin=0.7)[KEEP] < 1.6
+
+
 def test_with_nothing_clear_the_planner_takes_the_path_that_stays_clear_longest(planner):
     across = np.arange(-3.0, 3.05, 0.1)
     wall = np.column_stack([4.5 + 0.5 * across, across])  # across the road, nearer on the right (3 m to 6 m ahead)

@@ -85,6 +85,11 @@ def test_eval_refuses_a_flag_of_another_task_and_names_its_owner(capsys):
     with pytest.raises(SystemExit):
         main(["eval", "braking", "--rand"])  # no abbreviations: --rand is not taken for --random
     assert "--rand does not apply to `mjdrive eval braking`" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["eval", "pixels", "--shield"])
+    assert "--shield (a flag of: rays) does not apply to `mjdrive eval pixels`" in capsys.readouterr().err
+    assert main(["rollout", "--policy", "pixels", "--shield"]) == 2
+    assert "--shield does not apply to `mjdrive rollout --policy pixels`" in capsys.readouterr().err
 
 
 @pytest.mark.learning  # about 90 s in the suite: python -m pytest -q -m learning

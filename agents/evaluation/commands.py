@@ -7,7 +7,8 @@ uses), ``--threads``, and ``--workers``/``--ray`` (where its episodes run: an
 each kind adds only the flags that apply to it:
 
 * :class:`EpisodesEvaluation`: one policy's episodes in one task (braking's random
-  placements, pixels and rays beside uniform-random steering, any new task);
+  placements, pixels and rays beside uniform-random steering, rays also behind their shield,
+  any new task);
 * :class:`RouteEvaluation`: seed 000's Table 3 over the town's routes (driving, supervisor);
 * :class:`DensityEvaluation`: seed 002's sweep over traffic densities (highway);
 * :class:`AvoidanceEvaluation`: seed 004's comparison without and with its layer (multilane).
@@ -32,6 +33,7 @@ from agents.evaluation.town import drive_routes, route_plots, route_table
 from agents.evaluation.workers import EpisodeJob, EpisodeRunner
 from agents.learner.policies import Policy
 from agents.rules.avoidance import AvoidanceConfig
+from agents.rules.ray_shield import SHIELDED_KEY
 from mjdrive.configs import override, parse_overrides
 from mjdrive.tasks import TASKS, task_config
 
@@ -97,13 +99,16 @@ def _task_overridden(config, args):
 class EpisodesEvaluation:
     """``--episodes`` episodes of one policy, ``num_worlds`` worlds at a time; with ``baseline``,
     uniform-random actions on the same episodes beside it; with ``braking``, each episode's
-    braking metrics and a PNG of speed and gap; with ``latency`` (pixels), a ``--latency`` flag."""
+    braking metrics and a PNG of speed and gap; with ``latency`` (pixels), a ``--latency`` flag;
+    with ``shield`` (rays), a ``--shield`` flag: each policy also behind the ray shield
+    (:mod:`agents.rules.ray_shield`) on the same episodes, its interventions counted."""
 
     episodes: int = 50
     num_worlds: int = 1
     baseline: bool = False
     braking: bool = False
     latency: bool = False
+    shield: bool = False
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         policy_arguments(parser)
@@ -114,6 +119,10 @@ class EpisodesEvaluation:
         if self.latency:
             parser.add_argument("--latency", action="store_true",
                                 help="also time greedy inference per frame on one thread")
+        if self.shield:
+            parser.add_argument("--shield", action="store_true",
+                                help="also run each policy behind the ray shield (agents.rules.ray_shield) "
+                                     "on the same episodes")
 
     def run(self, record, args, runner: EpisodeRunner) -> str:
         _check_episodes(args.episodes)
@@ -124,8 +133,9 @@ class EpisodesEvaluation:
         if self.baseline and policy.actor is not None:  # the baseline acts in the same task config
             policies.append(Policy.uniform_random(record.name, policy.config))
         rows, lines = [], []
-        for p in policies:
-            episodes = self._episodes(p, args, runner)
+        for p, shielded in [(p, shielded) for p in policies
+                            for shielded in ((False, True) if getattr(args, "shield", False) else (False,))]:
+            episodes = self._episodes(p, args, runner, shielded)
             braking = None
             if self.braking:
                 braking = [episode_braking(e, p.config.decision_period, _braked) for e in episodes]
@@ -133,7 +143,9 @@ class EpisodesEvaluation:
                 plot_braking(path, [braking_trace(e, _braked) for e in episodes], p.config.decision_period,
                              f"{record.name}: {p.label}")
                 lines.append(f"plot         {path}")
-            rows.append((p.label, summarise(episodes, record.success, braking=braking)))
+            interventions = sum(int(e.trace[SHIELDED_KEY].sum()) for e in episodes) if shielded else None
+            rows.append((f"{p.label}, shielded" if shielded else p.label,
+                         summarise(episodes, record.success, interventions, braking)))
         text = [table(rows, record.columns), *lines]
         if getattr(args, "latency", False):
             latency = pixel_latency(policy)
@@ -142,10 +154,11 @@ class EpisodesEvaluation:
                         f"{latency.frames} frames; seed 003's budget 50 ms)")
         return "\n".join(text)
 
-    def _episodes(self, policy: Policy, args, runner: EpisodeRunner):
-        keys = ("action", BRAKING_INPUT) if self.braking else ()
-        job = EpisodeJob(policy, keys, num_worlds=self.num_worlds)
-        return runner.run(job, episode_seeds(args.seed, args.episodes), desc=policy.label)
+    def _episodes(self, policy: Policy, args, runner: EpisodeRunner, shielded: bool = False):
+        keys = ("action", BRAKING_INPUT) if self.braking else ((SHIELDED_KEY,) if shielded else ())
+        job = EpisodeJob(policy, keys, num_worlds=self.num_worlds, shield=shielded)
+        return runner.run(job, episode_seeds(args.seed, args.episodes),
+                          desc=f"{policy.label}, shielded" if shielded else policy.label)
 
 
 @dataclass(frozen=True)

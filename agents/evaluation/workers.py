@@ -28,6 +28,7 @@ from agents.cluster import import_ray, inherit_worker_env, ray_init_options, use
 from agents.evaluation.episodes import Episode, run_episodes
 from agents.learner.policies import GuidePolicy, Policy
 from agents.rules.avoidance import AvoidanceConfig, AvoidanceLayer
+from agents.rules.ray_shield import RayShield, shield_config
 from mjdrive.envs import make_env
 
 
@@ -35,25 +36,29 @@ from mjdrive.envs import make_env
 class EpisodeJob:
     """Everything a process needs to run episodes of one policy: the policy (its actor and task
     config), the entries to record per step, the town route to drive (None: the task draws it),
-    the driving task's guide in place of the policy, seed 004's layer over it, and how many worlds
-    to batch when it runs in this process."""
+    the driving task's guide in place of the policy, seed 004's layer or the ray shield over it, and
+    how many worlds to batch when it runs in this process."""
 
     policy: Policy
     keys: tuple[str, ...] = ()
     route: int | None = None
     guide: bool = False
     avoidance: AvoidanceConfig | None = None
+    shield: bool = False
     num_worlds: int = 1
     key: str = field(default_factory=lambda: uuid.uuid4().hex, compare=False)
 
     def build(self, num_worlds: int):
         """(environment, actor) of ``num_worlds`` worlds for this job's episodes."""
-        env = make_env(self.policy.task, self.policy.config, num_worlds)
+        config = shield_config(self.policy.task, self.policy.config) if self.shield else self.policy.config
+        env = make_env(self.policy.task, config, num_worlds)
         if self.route is not None:
             env.use_routes([self.route] * num_worlds)
         actor = GuidePolicy(env) if self.guide else self.policy.actor_for(env)
         if self.avoidance is not None and self.avoidance.enabled:
             actor = AvoidanceLayer(actor, self.avoidance)
+        if self.shield:
+            actor = RayShield(actor)
         return env, actor
 
 

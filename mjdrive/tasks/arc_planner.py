@@ -11,6 +11,8 @@ footprint covers none of the obstacle points. Of those, it takes the one that en
 bumper nearest the goal point (the route's look-ahead point), a small cost per turn breaking
 ties towards keeping the heading; where none is clear, the one that stays clear longest.
 Only the first action is driven; the next decision plans again (receding horizon).
+:meth:`ArcPlanner.clearance` gives, for each first action, how long the best sequence
+beginning with it stays clear: what a shield over a learned policy checks.
 
 Everything is in the car's frame at the moment of planning: origin at the chassis origin,
 x forward, y to the left (m); angles in radians, + = left.
@@ -84,43 +86,44 @@ class ArcPlanner:
                 poses.append(np.stack([x - m.rear_axle * np.cos(yaw), y - m.rear_axle * np.sin(yaw), yaw], axis=-1))
         return np.stack(poses, axis=1)
 
-    def clear_steps(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+    def clear_steps(self, poses: np.ndarray, points: np.ndarray, margin: float | None = None) -> np.ndarray:
         """How many of each sequence's poses (:meth:`poses`, shape (S, T, 3), every sequence's)
-        come before its grown footprint first covers one of ``points`` (shape (P, 2)): T where
-        none does. Shape (S,).
+        come before its footprint, grown by ``margin`` (m; the planner's own by default), first
+        covers one of ``points`` (shape (P, 2)): T where none does. Shape (S,).
 
         Sequences that begin alike share their first poses, so each decision's poses are checked
         once per distinct beginning (3 + 9 + 27 + 81 of them over four decisions, not 4 x 81)."""
         count, steps = poses.shape[:2]
         if len(points) == 0:
             return np.full(count, steps)
+        margin = self.margin if margin is None else margin
         horizon, per = self.sequences.shape[1], self._steps_per_decision
         covered = []
         for decision in range(horizon):
             block = len(self.model.turns) ** (horizon - decision - 1)  # sequences sharing a beginning
             shared = poses[::block, decision * per:(decision + 1) * per]
-            covered.append(np.repeat(self._covers(shared, points), block, axis=0))
+            covered.append(np.repeat(self._covers(shared, points, margin), block, axis=0))
         covered = np.concatenate(covered, axis=1)  # (S, T)
         return np.where(covered.any(axis=1), covered.argmax(axis=1), steps)
 
-    def _covers(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """Whether the grown footprint at each of ``poses`` (shape (N, K, 3)) covers any of
-        ``points`` (shape (P, 2)). Shape (N, K)."""
+    def _covers(self, poses: np.ndarray, points: np.ndarray, margin: float) -> np.ndarray:
+        """Whether the footprint grown by ``margin`` (m) at each of ``poses`` (shape (N, K, 3))
+        covers any of ``points`` (shape (P, 2)). Shape (N, K)."""
         m = self.model
         dx = points[None, None, :, 0] - poses[..., 0:1]  # (N, K, P)
         dy = points[None, None, :, 1] - poses[..., 1:2]
         cos, sin = np.cos(poses[..., 2:3]), np.sin(poses[..., 2:3])
         along = cos * dx + sin * dy
         across = np.abs(cos * dy - sin * dx)
-        return ((along < m.front + self.margin) & (along > m.rear - self.margin)
-                & (across < m.half_width + self.margin)).any(axis=2)
+        return ((along < m.front + margin) & (along > m.rear - margin)
+                & (across < m.half_width + margin)).any(axis=2)
 
     def plan(self, points: np.ndarray, goal: np.ndarray, lead: float) -> int:
         """The first action of the best sequence: clear of ``points`` (shape (P, 2), the
         obstacles' points) all the way and ending with the bumper nearest ``goal`` (shape
         (2,)), for a command ``lead`` rad ahead of the heading (see the module docstring)."""
         poses = self.poses(lead)
-        clear = self.clear_steps(poses, self._near(points))
+        clear = self.clear_steps(poses, self._near(points, self.margin))
         end = poses[:, -1]
         bumper = end[:, :2] + self.model.front * np.stack([np.cos(end[:, 2]), np.sin(end[:, 2])], axis=-1)
         cost = np.hypot(*(goal[None, :] - bumper).T) + self.TURN_COST * self._turning
@@ -131,12 +134,27 @@ class ArcPlanner:
             best = np.lexsort((cost, -clear))[0]
         return int(self.sequences[best, 0])
 
-    def _near(self, points: np.ndarray) -> np.ndarray:
-        """The points some sequence's grown footprint might reach: within the distance the car
-        drives over the horizon plus the footprint's farthest corner from the origin."""
+    def clearance(self, points: np.ndarray, lead: float, margin: float | None = None) -> np.ndarray:
+        """How long (s) the car stays clear of ``points`` (shape (P, 2)) after each first action,
+        along the sequence beginning with it that stays clear longest, with the footprint grown
+        by ``margin`` (m; the planner's own by default): shape (A,), one per ``model.turns``;
+        :attr:`horizon_time` where some sequence beginning with it is clear all the way."""
+        margin = self.margin if margin is None else margin
+        clear = self.clear_steps(self.poses(lead), self._near(points, margin), margin)
+        # itertools.product's order: the sequences beginning with action a are the a-th block
+        return clear.reshape(len(self.model.turns), -1).max(axis=1) * self._dt
+
+    @property
+    def horizon_time(self) -> float:
+        """How far ahead (s) the planner looks: the clearance of an action clear all the way."""
+        return self.sequences.shape[1] * self.model.decision_period
+
+    def _near(self, points: np.ndarray, margin: float) -> np.ndarray:
+        """The points some sequence's footprint, grown by ``margin`` (m), might reach: within the
+        distance the car drives over the horizon plus the footprint's farthest corner from the origin."""
         m = self.model
-        corner = np.hypot(m.front + self.margin, m.half_width + self.margin)
+        corner = np.hypot(m.front + margin, m.half_width + margin)
         reach = m.speed * m.decision_period * self.sequences.shape[1] + corner
-        keep = ((points[:, 0] > m.rear - self.margin) & (points[:, 0] < reach)
+        keep = ((points[:, 0] > m.rear - margin) & (points[:, 0] < reach)
                 & (np.abs(points[:, 1]) < reach))
         return points[keep]

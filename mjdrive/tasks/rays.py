@@ -67,6 +67,14 @@ Options beyond seed 001 (its behaviour is the default):
   observation as a ring of ``MEMORY_SECTORS`` ranges around the car (``memory_+002deg``, the
   nearest remembered hit per 5-degree sector of a full turn): what passed behind the bumper,
   beside the car's body, where no beam looks. The plan guide plans against the same points.
+* ``clearance=True``: the task also gives :data:`CLEARANCE_KEY`, which the policy does not
+  see: for each action, how long (s, up to ``plan_horizon`` decisions) the car's footprint,
+  grown by ``clearance_margin``, stays clear of the points the beams hit (and those
+  ``scan_memory`` remembers) along the best sequence of actions beginning with it
+  (:meth:`~mjdrive.tasks.arc_planner.ArcPlanner.clearance`). The margin is wider than the
+  plan guide's, so that a swerve it allows has room for the planner's prediction error. A
+  shield put after a learned policy reads it (``agents.rules.ray_shield``), as seed 004's
+  layer reads the lane gaps.
 * ``start="far_corner"``: the car starts by the far corner (node (3, 3), heading
   west along the north street) and the destination is ``goal`` mirrored through
   the town's centre (node (0, 0) by default): the corner start's trip the other way.
@@ -123,6 +131,7 @@ from mjdrive.vehicle import Controls
 from mjdrive.world import World
 
 OBSERVATION_KEY = "rays_observation"
+CLEARANCE_KEY = "clearance"  # s per action, with clearance=True: see the module docstring
 KEEP, RIGHT, LEFT = 0, 1, 2
 RAY_ACTIONS = ("keep heading", "turn right 20 deg", "turn left 20 deg")  # seed 001 Table 4-1: 0, +20, -20
 _TURN = {KEEP: 0.0, RIGHT: -1.0, LEFT: 1.0}  # sign of the heading change (+ = left, counter-clockwise)
@@ -185,6 +194,8 @@ class RayConfig:
     gap_clearance: float = 10.0         # m ahead a heading must be free for the gap guide to take it
     plan_horizon: int = 4               # decisions the plan guide looks ahead (3^horizon action sequences)
     plan_margin: float = 0.3            # m the plan guide grows the car's footprint by on every side
+    clearance: bool = False             # give CLEARANCE_KEY: each action's time clear (a shield's input)
+    clearance_margin: float = 0.5       # m the clearances grow the footprint by (wider than plan_margin)
     scan_memory: int = 0                # decisions of scans remembered and observed as a ring (0: none)
     goal_range: tuple[float, float] = (0.0, 0.0)  # m of route from the start to a drawn goal; (0, 0): goal
     round_trip: bool = False            # on reaching the destination, head back to the start's corner
@@ -221,6 +232,7 @@ class RayConfig:
             raise ValueError(f"RayConfig.guide must be 'route', 'gap' or 'plan', got {self.guide!r}")
         check_range("RayConfig.plan_horizon", self.plan_horizon, 1, 5, integer=True)
         check_range("RayConfig.plan_margin", self.plan_margin, 0.0, 1.5, "m")
+        check_range("RayConfig.clearance_margin", self.clearance_margin, 0.0, 1.5, "m")
         check_range("RayConfig.scan_memory", self.scan_memory, 0, 20, integer=True)
         check_range("RayConfig.gap_half_width", self.gap_half_width, 0.5, 5.0, "m")
         check_range("RayConfig.gap_clearance", self.gap_clearance, 1.0, self.ray_range, "m")
@@ -250,6 +262,13 @@ def memory_names() -> tuple[str, ...]:
     (degrees on the half, printed to a whole degree: ``memory_-178deg``, ``memory_-172deg``, ...;
     unique, kept as the shipped policy's inputs are named)."""
     return tuple(f"memory_{np.degrees(a) + 0.0:+04.0f}deg" for a in sector_centres(MEMORY_SECTORS))
+
+
+def clearance_spec(horizon_time: float) -> ObservationSpec:
+    """Names and bounds of :data:`CLEARANCE_KEY`'s vector (3,): one clearance (s) per action, in
+    the order of :data:`RAY_ACTIONS`, from 0 to the planner's ``horizon_time``."""
+    return ObservationSpec(("clearance.keep", "clearance.right", "clearance.left"), (0.0,) * len(RAY_ACTIONS),
+                           (float(horizon_time),) * len(RAY_ACTIONS))
 
 
 def beam_names(angles: tuple[float, ...]) -> tuple[str, ...]:
@@ -318,7 +337,10 @@ class RayTask(TaskBase):
                                                  ray_level=True, ray_range=cfg.ray_range,
                                                  ray_angles=tuple(cfg.ray_angles), beam_width=cfg.beam_width))
         self.speed_pid = SpeedPID(cfg.speed_control)
-        self.planner = self._make_planner() if cfg.guide == "plan" else None  # None for the other guides
+        # the plan guide's and the clearances' planner (None: neither is asked for)
+        self.planner = self._make_planner() if cfg.guide == "plan" or cfg.clearance else None
+        if cfg.clearance:
+            self.observation_specs[CLEARANCE_KEY] = clearance_spec(self.planner.horizon_time)
         self.controls_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
         self.max_decisions = cfg.max_decisions
         self.graph: StreetGraph = world.network.street_graph
@@ -338,7 +360,7 @@ class RayTask(TaskBase):
         self._reached = self._closer = False
         self.legs = 0
         self._turn = 0.0
-        self._action = self._guide_action = KEEP
+        self._action = self._guide_action = self._plan_action = KEEP
         self._hit = self._off_road = False
         self._off_map = False
         self._x = self._y = 0.0  # m: the car's position when the decision was judged
@@ -519,15 +541,12 @@ class RayTask(TaskBase):
         :meth:`controls` clamps it, lies nearest the heading the guide wants: the bearing to the
         route's look-ahead point, or (``guide="gap"``) the free heading nearest it as the beams
         last read (:func:`~mjdrive.tasks.gap_follow.gap_heading`); with ``guide="plan"``, the
-        planner's first action (:class:`~mjdrive.tasks.arc_planner.ArcPlanner`) on the hits last
-        observed (or remembered, with ``scan_memory``)."""
+        planner's first action (:class:`~mjdrive.tasks.arc_planner.ArcPlanner`), planned when
+        the task last observed (:meth:`observe`)."""
         cfg = self.config
-        pose = self.world.car.pose(self.world.data)
-        x, y, yaw = pose
+        x, y, yaw = self.world.car.pose(self.world.data)
         if self.planner is not None:
-            goal = to_car(self._route_point[None, :], pose)[0]
-            return (KEEP, RIGHT, LEFT)[self.planner.plan(self._obstacles, goal,
-                                                          wrap_angle(self._heading_command - yaw))]
+            return self._plan_action
         wanted = wrap_angle(np.arctan2(self._route_point[1] - y, self._route_point[0] - x) - yaw)  # car frame
         if cfg.guide == "gap":
             wanted = gap_heading(self._ranges, self._beam_angles, wanted, cfg.ray_range, cfg.gap_half_width,
@@ -595,4 +614,12 @@ class RayTask(TaskBase):
         values["heading_lead"] = float(wrap_angle(self._heading_command - yaw))
         observation = observation_vector(self.observation_specs[OBSERVATION_KEY], values)
         self._min_ray = float(observation[:len(self._beam_names)].min())
-        return {OBSERVATION_KEY: observation}
+        observations = {OBSERVATION_KEY: observation}
+        lead = wrap_angle(self._heading_command - yaw)
+        if self.config.guide == "plan":  # planned here, against the hits just observed (or remembered)
+            goal = to_car(self._route_point[None, :], np.array([x, y, yaw]))[0]
+            self._plan_action = (KEEP, RIGHT, LEFT)[self.planner.plan(self._obstacles, goal, lead)]
+        if self.config.clearance:  # the planner's actions are ordered as KEEP, RIGHT, LEFT: 0, 1, 2
+            clearance = self.planner.clearance(self._obstacles, lead, self.config.clearance_margin)
+            observations[CLEARANCE_KEY] = clearance.astype(np.float32)
+        return observations
