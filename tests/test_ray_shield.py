@@ -105,3 +105,22 @@ def test_an_evaluation_behind_the_shield_marks_its_interventions():
         env.close()
     assert isinstance(actor, RayShield) and actor.decisions == episode.length
     assert int(episode.trace[SHIELDED_KEY].sum()) == actor.interventions
+
+
+def test_a_ray_run_trained_behind_the_shield_explores_only_what_it_lets_through(tmp_path):
+    from agents.learner.train import Learner, collector_action_spec, start_or_resume
+    from mjdrive.tasks.rays import OBSERVATION_KEY, RayTask
+
+    overrides = {"task.clearance": "true", "shield.enabled": "true", "dqn.exploration": "egreedy",
+                 "dqn.eps_init": "1.0", "dqn.eps_end": "1.0"}  # uniform-random exploration: every action drawn
+    run, _ = start_or_resume("rays", "dqn", 0, tmp_path / "run", overrides, "", False)
+    learner = Learner(run, collector_action_spec(run))
+    size = RayTask.policy_specs(run.config.task)[OBSERVATION_KEY].size
+    worlds = run.config.run.num_worlds  # the batch the collector acts on
+    td = TensorDict({OBSERVATION_KEY: torch.zeros(worlds, size),
+                     CLEARANCE_KEY: torch.tensor([[0.2, HORIZON, HORIZON]]).expand(worlds, 3)}, batch_size=[worlds])
+    explored = torch.cat([learner.policy(td.clone()).get("action").reshape(-1) for _ in range(64)])
+    assert set(explored.tolist()) == {RIGHT, LEFT}  # keeping on, which hits sooner, never passes
+    assert set(learner.greedy(td.clone()).get("action").tolist()) <= {RIGHT, LEFT}
+    with pytest.raises(ValueError, match="task.clearance=true"):
+        start_or_resume("rays", "dqn", 0, tmp_path / "other", {"shield.enabled": "true"}, "", False)

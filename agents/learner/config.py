@@ -19,6 +19,7 @@ import torch
 from agents.learner.loggers import check_logger
 from agents.learner.networks import NETWORKS, PRECISIONS
 from agents.rules.avoidance import AvoidanceConfig
+from agents.rules.ray_shield import ShieldConfig
 from mjdrive.checks import check_range
 from mjdrive.configs import parse_overrides
 from mjdrive.tasks import (
@@ -401,6 +402,11 @@ RAY_CONFIGS["scan61_mem6_plan_margin"] = (*RAY_CONFIGS["scan61_route_lead"], "ta
 RAY_CONFIGS["scan61_mem6_plan_margin10"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "dqn.guide_margin_weight=10.0")
 # _plan3 looks three decisions ahead (27 sequences) in place of four (81): a cheaper guide, for the time budget.
 RAY_CONFIGS["scan61_mem6_plan3_margin"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "task.plan_horizon=3")
+# _shield trains behind the ray shield (agents.rules.ray_shield: the policy's best-valued action among those
+# its planner keeps clear longest, at 0.5 m), as seed 004 trains behind its layer: the replay holds what the
+# car did, and episodes run on past the obstacles the shield steers round.
+RAY_CONFIGS["scan61_mem6_plan3_margin_shield"] = (*RAY_CONFIGS["scan61_mem6_plan3_margin"], "task.clearance=true",
+                                                  "shield.enabled=true")
 
 
 @dataclass(frozen=True)
@@ -416,7 +422,8 @@ class RayTrainConfig(TrainConfig):
     task.guidance=route|both (the bearing to the shortest street route's look-ahead point,
     task.route_ahead m on, and the route's length), task.progress=route, task.goal_range=lo,hi
     (destinations drawn by route distance), task.round_trip=true, task.start=far_corner,
-    task.ray_angles (a scan), task.guide=route|gap|plan with task.guide_reward, task.scan_memory=N.
+    task.ray_angles (a scan), task.guide=route|gap|plan with task.guide_reward, task.scan_memory=N;
+    shield.enabled=true with task.clearance=true trains behind the ray shield (agents.rules.ray_shield).
     """
 
     task: RayConfig = field(default_factory=lambda: RayConfig(start="anywhere"))
@@ -426,3 +433,9 @@ class RayTrainConfig(TrainConfig):
     run: RunConfig = field(default_factory=lambda: RunConfig(
         frames=60_000, num_worlds=4, frames_per_batch=4, updates_per_batch=4, init_random_frames=100,
         eval_interval=5_000, eval_episodes=8, checkpoint_interval=10_000))
+    shield: ShieldConfig = field(default_factory=ShieldConfig)  # train behind agents.rules.ray_shield
+
+    def validate(self) -> None:
+        super().validate()
+        if self.shield.enabled and not self.task.clearance:
+            raise ValueError("shield.enabled=true needs task.clearance=true: the shield reads the task's clearances")

@@ -53,6 +53,7 @@ from agents.learner.networks import joined_vector_spec
 from agents.learner.policies import start_from_policy
 from agents.registry import record, train_config
 from agents.rules.avoidance import AvoidanceLayer
+from agents.rules.ray_shield import SHIELDED_KEY, RayShield
 from mjdrive.configs import flatten
 from mjdrive.envs import make_env
 from mjdrive.files import write_text_atomically
@@ -109,7 +110,7 @@ def start_or_resume(task: str, algo: str, seed: int, out: Path, overrides: dict[
 
 class Learner:
     """DQN's parts for one run, from torchrl: the greedy actor over the task's policy inputs, the
-    exploring policy (with seed 004's layer when the config enables it), the loss (Double DQN for
+    exploring policy (with seed 004's layer or the ray shield when the config enables it), the loss (Double DQN for
     ``ddqn``), the target updater, the optimiser and the replay buffer, all on ``run.device``."""
 
     def __init__(self, run: Run, action_spec):
@@ -133,6 +134,9 @@ class Learner:
         avoidance = getattr(run.config, "avoidance", None)
         if avoidance is not None and avoidance.enabled:  # seed 004: the rule acts in training and evaluation alike
             self.policy, self.greedy = AvoidanceLayer(self.policy, avoidance), AvoidanceLayer(self.actor, avoidance)
+        shield = getattr(run.config, "shield", None)
+        if shield is not None and shield.enabled:  # the ray shield, likewise
+            self.policy, self.greedy = RayShield(self.policy), RayShield(self.actor)
         self.loss = make_loss(self.actor, action_spec, dqn, run.algo).to(self.device)
         self.target = make_target_updater(self.loss, dqn)
         self.optimizer = make_optimizer(self.loss, dqn)
@@ -147,7 +151,7 @@ class Learner:
         margin loss's label, from the step's info: the guide's action at the transition's first state)."""
         guide = batch.get(("next", "info", GUIDE_ACTION_KEY)) if self.dqn.guide_margin_weight > 0 else None
         batch = batch.exclude("info", ("next", "info"), "episode_reward", ("next", "episode_reward"),
-                              "avoidance_intervened")
+                              "avoidance_intervened", SHIELDED_KEY)
         if guide is not None:
             batch.set(GUIDE_ACTION_KEY, guide)
         if self.n_step is not None:

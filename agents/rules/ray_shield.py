@@ -14,12 +14,14 @@ do. Without Q-values (uniform-random actions) it takes the first of them in the 
 The policy keeps the navigation (which clear way to take towards the destination); the
 shield keeps it off what the beams have seen, as a shield in safe reinforcement learning
 masks the actions a safety model forbids (Alshiekh et al., AAAI 2018, preemptive shielding),
-and as seed 004's layer (:mod:`agents.rules.avoidance`) overrules lane changes.
+and as seed 004's layer (:mod:`agents.rules.avoidance`) overrules lane changes. With
+``shield.enabled`` (:class:`ShieldConfig`) a ray run also trains behind it: the replay holds
+the actions the car carried out.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import torch
 from tensordict import TensorDictBase
@@ -29,6 +31,17 @@ from mjdrive.tasks.rays import CLEARANCE_KEY
 
 SHIELDED_KEY = "shield_intervened"  # per decision: whether the shield put in another action
 TOLERANCE = 1e-3  # s: clearances this close count as equal (they are multiples of the planner's step)
+
+
+@dataclass(frozen=True)
+class ShieldConfig:
+    """Whether a ray run trains (and evaluates in training) behind the shield; its task config
+    must give the clearances (``task.clearance=true``)."""
+
+    enabled: bool = False
+
+    def validate(self) -> None:
+        pass  # a flag; RayTrainConfig checks that the task gives the clearances
 
 
 def shield_config(task: str, config):
