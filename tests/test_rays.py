@@ -247,9 +247,10 @@ def test_the_heading_lead_input_reads_the_command_the_actions_turn():
         task.close()
 
 
-@pytest.mark.parametrize("yaw, turn", [(0.0, KEEP), (-0.5, 2), (0.5, 1)])  # 2: LEFT, 1: RIGHT
-def test_the_guide_reward_pays_the_turn_towards_the_route_ahead(yaw, turn):
-    task = make_task("rays", replace(ROUTE, guide_reward=0.3))
+@pytest.mark.parametrize("yaw, turn, clearance", [(0.0, KEEP, False), (-0.5, 2, False), (0.5, 1, False),
+                                                   (0.5, 1, True)])  # 2: LEFT, 1: RIGHT; the shield's planner aside
+def test_the_guide_reward_pays_the_turn_towards_the_route_ahead(yaw, turn, clearance):
+    task = make_task("rays", replace(ROUTE, guide_reward=0.3, clearance=clearance))
     try:
         task.reset(0)
         place(task, 100.0, -1.75, yaw)  # on the south street; the route runs on east to (2, 0), then north

@@ -545,7 +545,7 @@ class RayTask(TaskBase):
         the task last observed (:meth:`observe`)."""
         cfg = self.config
         x, y, yaw = self.world.car.pose(self.world.data)
-        if self.planner is not None:
+        if cfg.guide == "plan":
             return self._plan_action
         wanted = wrap_angle(np.arctan2(self._route_point[1] - y, self._route_point[0] - x) - yaw)  # car frame
         if cfg.guide == "gap":
