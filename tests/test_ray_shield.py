@@ -16,7 +16,7 @@ from agents.evaluation.workers import EpisodeJob
 from agents.learner.policies import Policy
 from agents.rules.ray_shield import SHIELDED_KEY, RayShield, shielded_actions
 from mjdrive.tasks import RayConfig, make_task
-from mjdrive.tasks.rays import CLEARANCE_KEY, KEEP, LEFT, RIGHT, fan_angles
+from mjdrive.tasks.rays import CLEARANCE_KEY, KEEP, LEFT, OBSERVATION_KEY, RIGHT, fan_angles
 
 HORIZON = 1.6  # s
 
@@ -109,7 +109,7 @@ def test_an_evaluation_behind_the_shield_marks_its_interventions():
 
 def test_a_ray_run_trained_behind_the_shield_explores_only_what_it_lets_through(tmp_path):
     from agents.learner.train import Learner, collector_action_spec, start_or_resume
-    from mjdrive.tasks.rays import OBSERVATION_KEY, RayTask
+    from mjdrive.tasks.rays import RayTask
 
     overrides = {"task.clearance": "true", "shield.enabled": "true", "dqn.exploration": "egreedy",
                  "dqn.eps_init": "1.0", "dqn.eps_end": "1.0"}  # uniform-random exploration: every action drawn
@@ -124,3 +124,24 @@ def test_a_ray_run_trained_behind_the_shield_explores_only_what_it_lets_through(
     assert set(learner.greedy(td.clone()).get("action").tolist()) <= {RIGHT, LEFT}
     with pytest.raises(ValueError, match="task.clearance=true"):
         start_or_resume("rays", "dqn", 0, tmp_path / "other", {"shield.enabled": "true"}, "", False)
+
+
+def test_the_policy_may_observe_the_clearances_the_shield_reads():
+    config = RayConfig(parked_cars=0, cones=1, guidance="route", progress="route", goal=(2, 1),
+                       ray_angles=fan_angles(90.0, 3.0), clearance=True, observe_clearance=True)
+    task = make_task("rays", config)
+    try:
+        names = task.observation_specs[OBSERVATION_KEY].names
+        assert names[-3:] == ("clearance.keep", "clearance.right", "clearance.left")
+        task.reset(0)
+        world = task.world
+        world.set_cone_positions(np.array([[104.5, -1.95]]))  # 2.2 m ahead of the bumper, 0.2 m off its line
+        world.car.place(world.data, 100.0, -1.75, 0.0, config.speed)
+        task._heading_command = 0.0
+        mujoco.mj_forward(world.model, world.data)
+        observations = task.observe()
+        observed = observations[OBSERVATION_KEY][-3:]
+        assert observed == pytest.approx(observations[CLEARANCE_KEY])
+        assert observed[KEEP] < observed.max()  # keeping on reaches the cone sooner than a turn
+    finally:
+        task.close()

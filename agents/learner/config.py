@@ -407,6 +407,9 @@ RAY_CONFIGS["scan61_mem6_plan3_margin"] = (*RAY_CONFIGS["scan61_mem6_plan_margin
 # car did, and episodes run on past the obstacles the shield steers round.
 RAY_CONFIGS["scan61_mem6_plan3_margin_shield"] = (*RAY_CONFIGS["scan61_mem6_plan3_margin"], "task.clearance=true",
                                                   "shield.enabled=true")
+# _clear observes the shield's three clearances too (task.observe_clearance: each action's time clear, s),
+# so that the policy can learn which way stays open.
+RAY_CONFIGS["scan61_mem6_plan_margin_clear"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "task.observe_clearance=true")
 
 
 @dataclass(frozen=True)

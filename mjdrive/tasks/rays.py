@@ -74,7 +74,9 @@ Options beyond seed 001 (its behaviour is the default):
   (:meth:`~mjdrive.tasks.arc_planner.ArcPlanner.clearance`). The margin is wider than the
   plan guide's, so that a swerve it allows has room for the planner's prediction error. A
   shield put after a learned policy reads it (``agents.rules.ray_shield``), as seed 004's
-  layer reads the lane gaps.
+  layer reads the lane gaps. ``observe_clearance=True`` adds the same three clearances to the
+  policy's own observation, at its end (``clearance.keep``, ``clearance.right``,
+  ``clearance.left``).
 * ``start="far_corner"``: the car starts by the far corner (node (3, 3), heading
   west along the north street) and the destination is ``goal`` mirrored through
   the town's centre (node (0, 0) by default): the corner start's trip the other way.
@@ -196,6 +198,7 @@ class RayConfig:
     plan_margin: float = 0.3            # m the plan guide grows the car's footprint by on every side
     clearance: bool = False             # give CLEARANCE_KEY: each action's time clear (a shield's input)
     clearance_margin: float = 0.5       # m the clearances grow the footprint by (wider than plan_margin)
+    observe_clearance: bool = False     # add the clearances to the policy's observation, at its end
     scan_memory: int = 0                # decisions of scans remembered and observed as a ring (0: none)
     goal_range: tuple[float, float] = (0.0, 0.0)  # m of route from the start to a drawn goal; (0, 0): goal
     round_trip: bool = False            # on reaching the destination, head back to the start's corner
@@ -338,7 +341,8 @@ class RayTask(TaskBase):
                                                  ray_angles=tuple(cfg.ray_angles), beam_width=cfg.beam_width))
         self.speed_pid = SpeedPID(cfg.speed_control)
         # the plan guide's and the clearances' planner (None: neither is asked for)
-        self.planner = self._make_planner() if cfg.guide == "plan" or cfg.clearance else None
+        self.planner = (self._make_planner() if cfg.guide == "plan" or cfg.clearance or cfg.observe_clearance
+                        else None)
         if cfg.clearance:
             self.observation_specs[CLEARANCE_KEY] = clearance_spec(self.planner.horizon_time)
         self.controls_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
@@ -374,6 +378,10 @@ class RayTask(TaskBase):
         bounds["heading_lead"] = (-float(config.max_heading_lead), float(config.max_heading_lead))
         names = GUIDANCE_NAMES[config.guidance] + (("heading_lead",) if config.observe_lead else ())
         ranges = beam_names(config.ray_angles) + (memory_names() if config.scan_memory else ())
+        if config.observe_clearance:
+            clearances = clearance_spec(config.plan_horizon * config.decision_period)
+            names += clearances.names
+            bounds.update({n: (lo, hi) for n, lo, hi in zip(clearances.names, clearances.low, clearances.high)})
         return {OBSERVATION_KEY: ObservationSpec((*ranges, *names),
                                                  (*(0.0 for _ in ranges), *(bounds[n][0] for n in names)),
                                                  (*(r for _ in ranges), *(bounds[n][1] for n in names)))}
@@ -611,15 +619,19 @@ class RayTask(TaskBase):
         if self.config.guidance != "bearing":
             point, values["route_distance"] = self._route_point, self._route_distance
             values["route_bearing"] = float(wrap_angle(np.arctan2(point[1] - y, point[0] - x) - yaw))
-        values["heading_lead"] = float(wrap_angle(self._heading_command - yaw))
+        lead = wrap_angle(self._heading_command - yaw)
+        values["heading_lead"] = float(lead)
+        cfg = self.config
+        if cfg.guide == "plan":  # planned here, against the hits just observed (or remembered)
+            goal = to_car(self._route_point[None, :], np.array([x, y, yaw]))[0]
+            self._plan_action = (KEEP, RIGHT, LEFT)[self.planner.plan(self._obstacles, goal, lead)]
+        clearance = None
+        if cfg.clearance or cfg.observe_clearance:  # the planner's actions are ordered as KEEP, RIGHT, LEFT: 0, 1, 2
+            clearance = self.planner.clearance(self._obstacles, lead, cfg.clearance_margin)
+            values.update(zip(clearance_spec(0.0).names, clearance, strict=True))
         observation = observation_vector(self.observation_specs[OBSERVATION_KEY], values)
         self._min_ray = float(observation[:len(self._beam_names)].min())
         observations = {OBSERVATION_KEY: observation}
-        lead = wrap_angle(self._heading_command - yaw)
-        if self.config.guide == "plan":  # planned here, against the hits just observed (or remembered)
-            goal = to_car(self._route_point[None, :], np.array([x, y, yaw]))[0]
-            self._plan_action = (KEEP, RIGHT, LEFT)[self.planner.plan(self._obstacles, goal, lead)]
-        if self.config.clearance:  # the planner's actions are ordered as KEEP, RIGHT, LEFT: 0, 1, 2
-            clearance = self.planner.clearance(self._obstacles, lead, self.config.clearance_margin)
+        if cfg.clearance:
             observations[CLEARANCE_KEY] = clearance.astype(np.float32)
         return observations
