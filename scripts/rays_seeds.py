@@ -39,7 +39,7 @@ from agents.learner.config import RAY_CONFIGS
 from agents.learner.experiments import POLICY_FILES, evaluate_all, run_table, sweep_arguments, train_all, train_run
 from agents.learner.policies import Policy
 from agents.registry import record
-from agents.rules.ray_shield import SHIELDED_KEY
+from agents.rules.ray_shield import SHIELDED_KEY, count_interventions
 from mjdrive.files import write_text_atomically
 
 RUNS = Path("runs")
@@ -73,7 +73,7 @@ def evaluate(config: str, algo: str, seed: int, start: str, episodes: int, eval_
         done = run_episodes(env, actor, episode_seeds(eval_seed, episodes), keys=(SHIELDED_KEY,) if shield else ())
     finally:
         env.close()
-    interventions = sum(int(e.trace[SHIELDED_KEY].sum()) for e in done) if shield else None
+    interventions = count_interventions(done) if shield else None
     summary = summarise(done, task.success, interventions)
     scores = {"success": summary.success, "collisions": summary.collisions, "departures": summary.departures,
               "length": summary.mean_length}

@@ -19,6 +19,7 @@ A task's record in :mod:`agents.registry` names its kind.
 from __future__ import annotations
 
 import argparse
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,7 +34,7 @@ from agents.evaluation.town import drive_routes, route_plots, route_table
 from agents.evaluation.workers import EpisodeJob, EpisodeRunner
 from agents.learner.policies import Policy
 from agents.rules.avoidance import AvoidanceConfig
-from agents.rules.ray_shield import SHIELDED_KEY
+from agents.rules.ray_shield import SHIELDED_KEY, count_interventions
 from mjdrive.configs import override, parse_overrides
 from mjdrive.tasks import TASKS, task_config
 
@@ -133,8 +134,7 @@ class EpisodesEvaluation:
         if self.baseline and policy.actor is not None:  # the baseline acts in the same task config
             policies.append(Policy.uniform_random(record.name, policy.config))
         rows, lines = [], []
-        for p, shielded in [(p, shielded) for p in policies
-                            for shielded in ((False, True) if getattr(args, "shield", False) else (False,))]:
+        for p, shielded in itertools.product(policies, (False, True) if getattr(args, "shield", False) else (False,)):
             episodes = self._episodes(p, args, runner, shielded)
             braking = None
             if self.braking:
@@ -143,7 +143,7 @@ class EpisodesEvaluation:
                 plot_braking(path, [braking_trace(e, _braked) for e in episodes], p.config.decision_period,
                              f"{record.name}: {p.label}")
                 lines.append(f"plot         {path}")
-            interventions = sum(int(e.trace[SHIELDED_KEY].sum()) for e in episodes) if shielded else None
+            interventions = count_interventions(episodes) if shielded else None
             rows.append((f"{p.label}, shielded" if shielded else p.label,
                          summarise(episodes, record.success, interventions, braking)))
         text = [table(rows, record.columns), *lines]

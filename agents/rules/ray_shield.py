@@ -52,6 +52,12 @@ def shield_config(task: str, config):
     return replace(config, clearance=True)
 
 
+def count_interventions(episodes) -> int:
+    """The decisions the shield changed over ``episodes`` (:class:`~agents.evaluation.episodes.Episode`
+    recorded with ``keys=(SHIELDED_KEY,)``)."""
+    return sum(int(episode.trace[SHIELDED_KEY].sum()) for episode in episodes)
+
+
 def shielded_actions(action: torch.Tensor, clearance: torch.Tensor,
                      action_value: torch.Tensor | None = None) -> torch.Tensor:
     """The actions the shield lets through, shape of ``action`` (...,): ``action`` where its

@@ -134,6 +134,7 @@ from mjdrive.world import World
 
 OBSERVATION_KEY = "rays_observation"
 CLEARANCE_KEY = "clearance"  # s per action, with clearance=True: see the module docstring
+CLEARANCE_NAMES = ("clearance.keep", "clearance.right", "clearance.left")  # its entries, in RAY_ACTIONS' order
 KEEP, RIGHT, LEFT = 0, 1, 2
 RAY_ACTIONS = ("keep heading", "turn right 20 deg", "turn left 20 deg")  # seed 001 Table 4-1: 0, +20, -20
 _TURN = {KEEP: 0.0, RIGHT: -1.0, LEFT: 1.0}  # sign of the heading change (+ = left, counter-clockwise)
@@ -270,8 +271,7 @@ def memory_names() -> tuple[str, ...]:
 def clearance_spec(horizon_time: float) -> ObservationSpec:
     """Names and bounds of :data:`CLEARANCE_KEY`'s vector (3,): one clearance (s) per action, in
     the order of :data:`RAY_ACTIONS`, from 0 to the planner's ``horizon_time``."""
-    return ObservationSpec(("clearance.keep", "clearance.right", "clearance.left"), (0.0,) * len(RAY_ACTIONS),
-                           (float(horizon_time),) * len(RAY_ACTIONS))
+    return ObservationSpec(CLEARANCE_NAMES, (0.0,) * len(CLEARANCE_NAMES), (float(horizon_time),) * len(CLEARANCE_NAMES))
 
 
 def beam_names(angles: tuple[float, ...]) -> tuple[str, ...]:
@@ -628,7 +628,7 @@ class RayTask(TaskBase):
         clearance = None
         if cfg.clearance or cfg.observe_clearance:  # the planner's actions are ordered as KEEP, RIGHT, LEFT: 0, 1, 2
             clearance = self.planner.clearance(self._obstacles, lead, cfg.clearance_margin)
-            values.update(zip(clearance_spec(0.0).names, clearance, strict=True))
+            values.update(zip(CLEARANCE_NAMES, clearance, strict=True))
         observation = observation_vector(self.observation_specs[OBSERVATION_KEY], values)
         self._min_ray = float(observation[:len(self._beam_names)].min())
         observations = {OBSERVATION_KEY: observation}
