@@ -59,6 +59,22 @@ def test_training_resumes_where_it_stopped(tmp_path):
 
 
 @pytest.mark.render
+def test_in_training_evaluations_leave_the_training_unchanged(tmp_path):
+    """Evaluating more often only adds picks for best.pt (the _select configurations rest on it):
+    the evaluations draw nothing from the training's random streams, so the weights match exactly."""
+    overrides = {**FAST, "run.frames": "1600", "run.init_random_frames": "512", "run.eval_episodes": "1"}
+    plain = train("braking", "dqn", 5, tmp_path / "plain", overrides, progress=False)
+    evaluated = train("braking", "dqn", 5, tmp_path / "evaluated", {**overrides, "run.eval_interval": "400"},
+                      progress=False)
+    assert len((tmp_path / "evaluated" / "eval.csv").read_text().splitlines()) - 1 >= 4 > \
+        len((tmp_path / "plain" / "eval.csv").read_text().splitlines()) - 1
+    assert plain.frames == evaluated.frames
+    weights = [load_state(out / "state.pt")["loss"] for out in (tmp_path / "plain", tmp_path / "evaluated")]
+    assert weights[0].keys() == weights[1].keys()
+    for key in weights[0]:
+        assert torch.equal(weights[0][key], weights[1][key]), key
+
+
 def test_evaluation_with_one_seed_gives_the_same_table_twice(tmp_path, capsys, brake_within):
     brake_within(12.0).save(tmp_path / "braking.pt")
     tables = []

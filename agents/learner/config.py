@@ -301,6 +301,9 @@ PIXEL_CONFIGS: dict[str, tuple[str, ...]] = {
     "seed003": (),
     "gray64": _levers_with("gray", "run.frames=40000"),
     "masks64": _levers_with("masks", "run.frames=40000"),
+    # masks64 evaluated every 5000 decisions (eight picks for best.pt in place of four): its training is
+    # masks64's to the last digit (evaluations draw nothing from training), as table3_select is table3's.
+    "masks64_select": _levers_with("masks", "run.frames=40000", "run.eval_interval=5000"),
     "masks_depth64": _levers_with("masks_depth", "run.frames=40000"),
     "junctions64": _levers_with("masks", *_JUNCTIONS),
     "junctions64_branched": _levers_with("masks", *_JUNCTIONS, "dqn.network=cnn_seed003_branched"),
@@ -349,6 +352,10 @@ HIGHWAY_CONFIGS: dict[str, tuple[str, ...]] = {
 }
 # table3_select with the target network synced every 500 gradient steps (Table 3: 50): a steadier learner?
 HIGHWAY_CONFIGS["table3_select_sync500"] = (*HIGHWAY_CONFIGS["table3_select"], "dqn.target_update_interval=500")
+# table3_select trained for 40000 decisions (Table 3: 20000), evaluated as often: its first 20000 decisions are
+# table3_select's to the last digit (evaluations draw nothing from training), so it adds eight later picks;
+# target 6's configuration (docs/results.md, seed 002 at low density).
+HIGHWAY_CONFIGS["table3_select_40k"] = (*HIGHWAY_CONFIGS["table3_select"], "run.frames=40000")
 
 
 # Named ray configurations (mjdrive train rays overrides; scripts/rays_seeds.py): seed001 is seed 001's
