@@ -58,7 +58,6 @@ def test_training_resumes_where_it_stopped(tmp_path):
     assert len(resumed["train_rows"]) >= len(state["train_rows"])
 
 
-@pytest.mark.render
 def test_in_training_evaluations_leave_the_training_unchanged(tmp_path):
     """Evaluating more often only adds picks for best.pt (the _select configurations rest on it):
     the evaluations draw nothing from the training's random streams, so the weights match exactly."""
@@ -75,6 +74,7 @@ def test_in_training_evaluations_leave_the_training_unchanged(tmp_path):
         assert torch.equal(weights[0][key], weights[1][key]), key
 
 
+@pytest.mark.render
 def test_evaluation_with_one_seed_gives_the_same_table_twice(tmp_path, capsys, brake_within):
     brake_within(12.0).save(tmp_path / "braking.pt")
     tables = []

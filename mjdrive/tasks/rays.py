@@ -268,10 +268,12 @@ def memory_names() -> tuple[str, ...]:
     return tuple(f"memory_{np.degrees(a) + 0.0:+04.0f}deg" for a in sector_centres(MEMORY_SECTORS))
 
 
-def clearance_spec(horizon_time: float) -> ObservationSpec:
+def clearance_spec(config: RayConfig) -> ObservationSpec:
     """Names and bounds of :data:`CLEARANCE_KEY`'s vector (3,): one clearance (s) per action, in
-    the order of :data:`RAY_ACTIONS`, from 0 to the planner's ``horizon_time``."""
-    return ObservationSpec(CLEARANCE_NAMES, (0.0,) * len(CLEARANCE_NAMES), (float(horizon_time),) * len(CLEARANCE_NAMES))
+    the order of :data:`RAY_ACTIONS`, from 0 to the planner's horizon (``plan_horizon`` decisions
+    of ``decision_period`` s, its :attr:`~mjdrive.tasks.arc_planner.ArcPlanner.horizon_time`)."""
+    horizon_time = float(config.plan_horizon * config.decision_period)
+    return ObservationSpec(CLEARANCE_NAMES, (0.0,) * len(CLEARANCE_NAMES), (horizon_time,) * len(CLEARANCE_NAMES))
 
 
 def beam_names(angles: tuple[float, ...]) -> tuple[str, ...]:
@@ -344,7 +346,7 @@ class RayTask(TaskBase):
         self.planner = (self._make_planner() if cfg.guide == "plan" or cfg.clearance or cfg.observe_clearance
                         else None)
         if cfg.clearance:
-            self.observation_specs[CLEARANCE_KEY] = clearance_spec(self.planner.horizon_time)
+            self.observation_specs[CLEARANCE_KEY] = clearance_spec(cfg)
         self.controls_per_decision = max(1, int(round(cfg.decision_period / world.control_period)))
         self.max_decisions = cfg.max_decisions
         self.graph: StreetGraph = world.network.street_graph
@@ -379,7 +381,7 @@ class RayTask(TaskBase):
         names = GUIDANCE_NAMES[config.guidance] + (("heading_lead",) if config.observe_lead else ())
         ranges = beam_names(config.ray_angles) + (memory_names() if config.scan_memory else ())
         if config.observe_clearance:
-            clearances = clearance_spec(config.plan_horizon * config.decision_period)
+            clearances = clearance_spec(config)
             names += clearances.names
             bounds.update({n: (lo, hi) for n, lo, hi in zip(clearances.names, clearances.low, clearances.high)})
         return {OBSERVATION_KEY: ObservationSpec((*ranges, *names),
@@ -601,31 +603,29 @@ class RayTask(TaskBase):
         (or to the route's look-ahead point and along the route, see ``config.guidance``), with
         ``config.scan_memory`` the remembered hits' ring (m, after the beams), and with
         ``config.observe_lead`` the heading command's lead over the car's heading (rad, + = left)."""
-        world = self.world
+        world, cfg = self.world, self.config
         x, y, yaw = world.car.pose(world.data)
         dx, dy = self.goal - np.array([x, y])
         self._ranges = self.rig.rays()
         values = dict(zip(self._beam_names, self._ranges, strict=True))
         if self.planner is not None or self._memory is not None:
-            self._obstacles = hit_points(self._ranges, self._beam_angles, self.config.ray_range, world.ego_front)
+            self._obstacles = hit_points(self._ranges, self._beam_angles, cfg.ray_range, world.ego_front)
         if self._memory is not None:
             pose = np.array([x, y, yaw])
             self._memory.add(self._obstacles, pose)
             self._obstacles = self._memory.points(pose)
-            ring = polar_ranges(self._obstacles, MEMORY_SECTORS, self.config.ray_range)
+            ring = polar_ranges(self._obstacles, MEMORY_SECTORS, cfg.ray_range)
             values.update(zip(memory_names(), ring, strict=True))
         values["bearing"] = float(wrap_angle(np.arctan2(dy, dx) - yaw))
         values["distance"] = float(np.hypot(dx, dy))
-        if self.config.guidance != "bearing":
+        if cfg.guidance != "bearing":
             point, values["route_distance"] = self._route_point, self._route_distance
             values["route_bearing"] = float(wrap_angle(np.arctan2(point[1] - y, point[0] - x) - yaw))
         lead = wrap_angle(self._heading_command - yaw)
         values["heading_lead"] = float(lead)
-        cfg = self.config
         if cfg.guide == "plan":  # planned here, against the hits just observed (or remembered)
             goal = to_car(self._route_point[None, :], np.array([x, y, yaw]))[0]
             self._plan_action = (KEEP, RIGHT, LEFT)[self.planner.plan(self._obstacles, goal, lead)]
-        clearance = None
         if cfg.clearance or cfg.observe_clearance:  # the planner's actions are ordered as KEEP, RIGHT, LEFT: 0, 1, 2
             clearance = self.planner.clearance(self._obstacles, lead, cfg.clearance_margin)
             values.update(zip(CLEARANCE_NAMES, clearance, strict=True))
