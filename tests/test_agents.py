@@ -1,6 +1,8 @@
 """The learning side: policy files, the supervisor and its TTC brake, configs (no training here: see
 test_training)."""
 
+import shlex
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -85,15 +87,17 @@ def test_train_config_defaults_are_table_ii_and_overrides_are_checked():
 @pytest.mark.parametrize("task", ["braking", "driving", "highway", "multilane"])
 def test_shipped_policies_load_and_say_what_made_them(task):
     from agents.learner.policies import task_config_of
-    from mjdrive.configs import flatten
+    from mjdrive.configs import flatten, parse_overrides
 
     path = record(task).shipped
     assert path.parent == POLICY_DIR and path.stem.endswith("_ddqn_seed0")
     actor, policy = load_actor(path, task)
     assert (policy.task, policy.algo, policy.seed) == (task, "ddqn", 0)  # as the file is named
     assert policy.command.startswith(f"mjdrive train {task} --algo ddqn --seed 0")
-    assert policy.config["run.frames"] == train_config(task).run.frames  # today's budget made it
-    assert flatten(task_config_of(policy)) == flatten(train_config(task).task)  # today's task made it
+    # the config its own command gives today made it: its budget, and the task as it stands
+    commanded = train_config(task, parse_overrides([word for word in shlex.split(policy.command) if "=" in word]))
+    assert policy.config["run.frames"] == commanded.run.frames
+    assert flatten(task_config_of(policy)) == flatten(commanded.task)
     assert path.stat().st_size < 400_000
     size = len(policy.observation_names)
     td = actor(TensorDict({policy.observation_key: torch.rand(16, size) * 20}, [16]))

@@ -304,6 +304,9 @@ PIXEL_CONFIGS: dict[str, tuple[str, ...]] = {
     # masks64 evaluated every 5000 decisions (eight picks for best.pt in place of four): its training is
     # masks64's to the last digit (evaluations draw nothing from training), as table3_select is table3's.
     "masks64_select": _levers_with("masks", "run.frames=40000", "run.eval_interval=5000"),
+    # masks64 also paid for steering as the route's pure-pursuit guide does (task.guide_reward, a reward
+    # from the route's geometry that the policy never sees): target 1's final configuration.
+    "masks64_guide": _levers_with("masks", "run.frames=40000", "task.guide_reward=1.0"),
     "masks_depth64": _levers_with("masks_depth", "run.frames=40000"),
     "junctions64": _levers_with("masks", *_JUNCTIONS),
     "junctions64_branched": _levers_with("masks", *_JUNCTIONS, "dqn.network=cnn_seed003_branched"),
