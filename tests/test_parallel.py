@@ -3,6 +3,7 @@ processes and on Ray, and training collects through torchrl's multi-process and 
 the same frame accounting, checkpoints and resume."""
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -72,12 +73,15 @@ def test_training_in_two_collector_processes_counts_frames_and_resumes(tmp_path)
     state = load_state(out / "state.pt")
     assert state["counters"]["frames"] == first.frames and state["counters"]["updates"] > 0
     assert first.episodes >= 5  # both workers' worlds ended episodes (braking: ~100 steps each)
-    # Epsilon decays with the frames collected, wherever they were collected.
+    # Epsilon decays linearly with the frames collected, wherever they were collected: each logged
+    # row's epsilon is the schedule's value at that row's frame count.
+    config = json.loads((out / "config.json").read_text())["config"]
+    start, end, span = config["dqn.eps_init"], config["dqn.eps_end"], config["dqn.eps_decay_frames"]
     rows = list(csv.DictReader(open(out / "train.csv")))
-    single = train("braking", "ddqn", 0, tmp_path / "single", {**FAST, "run.frames": "1600"}, progress=False)
-    eps_single = {r["frames"]: r["epsilon"] for r in csv.DictReader(open(single.out / "train.csv"))}
-    shared = [r for r in rows if r["frames"] in eps_single]
-    assert shared and all(np.isclose(float(r["epsilon"]), float(eps_single[r["frames"]])) for r in shared)
+    assert rows and 0 < int(rows[0]["frames"]) < int(rows[-1]["frames"]) < span  # decay still under way
+    for row in rows:
+        expected = max(end, start - (start - end) * int(row["frames"]) / span)
+        assert abs(float(row["epsilon"]) - expected) < 1e-4, row  # float32 sums; one batch is 5e-4
     # Resumed in one process, the run goes on from its frames.
     resumed = train("braking", "ddqn", 0, out, {**FAST, "run.frames": "2400"}, resume=True, progress=False)
     assert 2400 <= resumed.frames < 2400 + 16 and resumed.episodes > first.episodes
