@@ -31,6 +31,7 @@ import torch
 from torchrl.collectors import Collector, MultiAsyncCollector
 from torchrl.data import Categorical
 from torchrl.envs import Compose, RewardScaling, RewardSum, TransformedEnv
+from torchrl.weight_update import SharedMemWeightSyncScheme
 
 from agents.cluster import import_ray, inherit_worker_env, ray_init_options, use_ray
 from agents.evaluation.episodes import episode_seeds, run_episodes, summarise
@@ -288,6 +289,9 @@ def make_collector(run: Run, policy, frames: int):
     common = dict(frames_per_batch=settings.frames_per_batch, total_frames=-1,
                   init_random_frames=max(0, settings.init_random_frames - frames),
                   policy_device=settings.device, env_device="cpu", storing_device="cpu")
+    # The policies are feed-forward and the worlds give every key they read: no transform to add
+    # (torchrl 0.16 would otherwise append an InitTracker to every world).
+    no_added_transforms = {"auto_register_policy_transforms": False}
     if use_ray(settings.ray):
         import_ray()
         from torchrl.collectors.distributed import RayCollector
@@ -300,9 +304,13 @@ def make_collector(run: Run, policy, frames: int):
         collector.update_policy_weights_(policy)  # the first sync names the policy later ones copy from
         return collector
     if workers == 1:
-        return Collector(envs[0](), policy, **common)
+        return Collector(envs[0](), policy, **common, **no_added_transforms)
     inherit_worker_env()
-    return MultiAsyncCollector(envs, policy, num_threads=settings.threads, **common)
+    # atomic: each worker acts with a private copy of the weights, refreshed by update_policy_weights_()
+    # after every update, never with weights the optimizer is half-way through writing (torchrl 0.16's default).
+    return MultiAsyncCollector(envs, policy, num_threads=settings.threads,
+                               weight_sync_schemes={"policy": SharedMemWeightSyncScheme(atomic=True)},
+                               **common, **no_added_transforms)
 
 
 class RunFiles:
