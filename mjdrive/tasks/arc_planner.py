@@ -47,6 +47,13 @@ class ArcModel:
     half_width: float          # m
 
 
+def plan_horizon_time(horizon: int, decision_period: float) -> float:
+    """How far ahead (s) a planner of ``horizon`` decisions of ``decision_period`` s looks: the
+    largest clearance it gives. A function of the configuration alone, so observation bounds can
+    be stated before any planner is built."""
+    return float(horizon * decision_period)
+
+
 class ArcPlanner:
     """Receding-horizon planning over ``model.turns``; see the module docstring.
 
@@ -147,7 +154,7 @@ class ArcPlanner:
     @property
     def horizon_time(self) -> float:
         """How far ahead (s) the planner looks: the clearance of an action clear all the way."""
-        return self.sequences.shape[1] * self.model.decision_period
+        return plan_horizon_time(self.sequences.shape[1], self.model.decision_period)
 
     def _near(self, points: np.ndarray, margin: float) -> np.ndarray:
         """The points some sequence's footprint, grown by ``margin`` (m), might reach: within the

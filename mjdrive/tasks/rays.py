@@ -126,7 +126,7 @@ from mjdrive.tasks.base import (
     reject_route,
     summed,
 )
-from mjdrive.tasks.arc_planner import ArcModel, ArcPlanner
+from mjdrive.tasks.arc_planner import ArcModel, ArcPlanner, plan_horizon_time
 from mjdrive.tasks.gap_follow import gap_heading
 from mjdrive.tasks.scan_memory import ScanMemory, hit_points, polar_ranges, sector_centres, to_car
 from mjdrive.vehicle import Controls
@@ -272,7 +272,7 @@ def clearance_spec(config: RayConfig) -> ObservationSpec:
     """Names and bounds of :data:`CLEARANCE_KEY`'s vector (3,): one clearance (s) per action, in
     the order of :data:`RAY_ACTIONS`, from 0 to the planner's horizon (``plan_horizon`` decisions
     of ``decision_period`` s, its :attr:`~mjdrive.tasks.arc_planner.ArcPlanner.horizon_time`)."""
-    horizon_time = float(config.plan_horizon * config.decision_period)
+    horizon_time = plan_horizon_time(config.plan_horizon, config.decision_period)
     return ObservationSpec(CLEARANCE_NAMES, (0.0,) * len(CLEARANCE_NAMES), (horizon_time,) * len(CLEARANCE_NAMES))
 
 
