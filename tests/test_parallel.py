@@ -87,6 +87,33 @@ def test_training_in_two_collector_processes_counts_frames_and_resumes(tmp_path)
     assert 2400 <= resumed.frames < 2400 + 16 and resumed.episodes > first.episodes
 
 
+def test_worker_collectors_act_with_the_weights_and_epsilon_of_the_last_update(tmp_path):
+    import torch
+
+    from agents.learner.train import Learner, collector_action_spec, make_collector, start_or_resume
+
+    run, _ = start_or_resume("braking", "ddqn", 0, tmp_path / "run",
+                             {"task.ground_truth": "true", "run.workers": "2", "run.init_random_frames": "0"}, "", False)
+    learner = Learner(run, collector_action_spec(run))
+    collector = make_collector(run, learner.policy, 0)
+    batches = iter(collector)
+    try:
+        before = torch.cat([next(batches)["action"].reshape(-1) for _ in range(4)])
+        assert set(before.tolist()) == {0, 1}  # epsilon 0.7: both actions drawn
+        # Greedy (epsilon 0) towards action 1 (brake), whatever the observation.
+        with torch.no_grad():
+            learner.exploration.eps.fill_(0.0)
+            last = [m for m in learner.policy.modules() if isinstance(m, torch.nn.Linear)][-1]
+            last.weight.zero_()
+            last.bias.copy_(torch.tensor([0.0, 10.0]))
+        collector.update_policy_weights_()
+        # Each of the 2 workers may hand over a batch begun before the update; all later ones act anew.
+        after = [next(batches)["action"].reshape(-1) for _ in range(8)]
+        assert all(batch.tolist() == [1] * batch.numel() for batch in after[4:])
+    finally:
+        collector.shutdown()
+
+
 def test_the_learner_device_is_checked_and_cpu_trains(tmp_path, capsys):
     import torch
 
