@@ -6,7 +6,7 @@ task's usual batched worlds) and in N worker processes (one world each); the res
 must be identical, and the table says whether they are. Collection: ``mjdrive train``'s
 loop (:func:`agents.learner.train.train`, the task's default config, updates included)
 for a fixed number of frames with ``run.workers`` = 1, 2, ... (torchrl's ``Collector`` /
-``MultiSyncCollector``), and optionally on a local Ray (``--ray``).
+``MultiAsyncCollector``), and optionally on a local Ray (``--ray``).
 
 Every row gives wall time, environment steps (frames) per second, the speed-up over
 the one-process row measured in the same run and the efficiency (speed-up / workers).
