@@ -363,7 +363,7 @@ HIGHWAY_CONFIGS["table3_select_sync500"] = (*HIGHWAY_CONFIGS["table3_select"], "
 # target 6's configuration (docs/results.md, seed 002 at low density).
 HIGHWAY_CONFIGS["table3_select_40k"] = (*HIGHWAY_CONFIGS["table3_select"], "run.frames=40000")
 # table3_select_40k trained on to 60000 decisions: its first 40000 are table3_select_40k's to the last digit,
-# so it adds eight later picks and 20000 more decisions of learning.
+# so it adds eight later picks and 20000 more decisions of learning. Measured, not kept (docs/results.md).
 HIGHWAY_CONFIGS["table3_select_60k"] = (*HIGHWAY_CONFIGS["table3_select"], "run.frames=60000")
 
 
