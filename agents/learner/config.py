@@ -305,10 +305,11 @@ PIXEL_CONFIGS: dict[str, tuple[str, ...]] = {
     # masks64's to the last digit (evaluations draw nothing from training), as table3_select is table3's.
     "masks64_select": _levers_with("masks", "run.frames=40000", "run.eval_interval=5000"),
     # masks64 also paid for steering as the route's pure-pursuit guide does (task.guide_reward, a reward
-    # from the route's geometry that the policy never sees): target 1's final configuration.
+    # from the route's geometry that the policy never sees); the shipped pixel policy's configuration.
     "masks64_guide": _levers_with("masks", "run.frames=40000", "task.guide_reward=1.0"),
     # masks64_guide trained for 60000 decisions: its first 40000 are masks64_guide's to the last digit, so it
-    # adds two later candidates for best.pt and 20000 more decisions of learning (for a seed that learns late).
+    # adds two later candidates for best.pt and 20000 more decisions of learning (for a seed that learns late):
+    # target 1's final configuration (docs/results.md).
     "masks64_guide_60k": _levers_with("masks", "run.frames=60000", "task.guide_reward=1.0"),
     "masks_depth64": _levers_with("masks_depth", "run.frames=40000"),
     "junctions64": _levers_with("masks", *_JUNCTIONS),
