@@ -107,7 +107,8 @@ def test_worker_collectors_act_with_the_weights_and_epsilon_of_the_last_update(t
             last.weight.zero_()
             last.bias.copy_(torch.tensor([0.0, 10.0]))
         collector.update_policy_weights_()
-        # Each of the 2 workers may hand over a batch begun before the update; all later ones act anew.
+        # Each of the 2 workers may still hand over a queued batch and one begun before the update
+        # (4 at most); every later batch acts with the new weights.
         after = [next(batches)["action"].reshape(-1) for _ in range(8)]
         assert all(batch.tolist() == [1] * batch.numel() for batch in after[4:])
     finally:
