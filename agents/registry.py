@@ -103,7 +103,7 @@ REGISTRY: dict[str, TaskRecord] = {record.name: record for record in (
                film_overlay=meta_action_overlay, film_scene="highway",
                summary="seed 004's policy without and with its collision-avoidance layer, same episodes"),
     TaskRecord("pixels", PixelTrainConfig, COMPLETED, _SENSOR_COLUMNS, EpisodesEvaluation(baseline=True, latency=True),
-               POLICY_DIR / "pixels_masks64_guide_ddqn_seed0.pt", film_task=pixels_film_task, film_overlay=pixels_overlay,
+               POLICY_DIR / "pixels_masks64_guide_60k_ddqn_seed0.pt", film_task=pixels_film_task, film_overlay=pixels_overlay,
                routes=True, summary="seed 003's camera policy beside uniform-random steering on the same episodes"),
     TaskRecord("rays", RayTrainConfig, COMPLETED,
                (*(c for c in _SENSOR_COLUMNS if c != "mean_abs_d"), "interventions"),

@@ -223,7 +223,7 @@ def test_the_ray_actor_has_seed_001s_30_unit_layer():
 
 
 @pytest.mark.parametrize("task, algo, seed, name, overrides", [
-    ("pixels", "ddqn", 0, "pixels_masks64_guide_ddqn_seed0.pt", PIXEL_CONFIGS["masks64_guide"]),  # issue 15 target 1
+    ("pixels", "ddqn", 0, "pixels_masks64_guide_60k_ddqn_seed0.pt", PIXEL_CONFIGS["masks64_guide_60k"]),  # issue 15 target 1
     ("rays", "dqn", 1, "rays_scan61_mem6_plan_margin_dqn_seed1.pt", RAY_CONFIGS["scan61_mem6_plan_margin"]),  # its last policy
 ])
 def test_shipped_sensor_policies_load_and_say_what_made_them(task, algo, seed, name, overrides):
