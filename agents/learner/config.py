@@ -71,6 +71,8 @@ class DQNConfig:
     exploration: str = "egreedy"           # or "softmax": seed 001's softmax(temperature * Q) sampling
     softmax_temperature: float = 100.0     # seed 001's Kivy agent: softmax(Q * 100)
     target_update_interval: int = 500      # gradient steps between hard target updates
+    target_tau: float = 0.0                # > 0: Polyak averaging in place of hard updates, each gradient step
+                                           # target <- (1 - tau) target + tau online (torchrl's SoftUpdate)
     max_grad_norm: float = 10.0
     loss: str = "smooth_l1"                # "l2" or "smooth_l1" (Huber): rewards reach -400
     reward_scale: float = 0.01             # the learner sees reward x this (the policy's optimum is unchanged)
@@ -96,6 +98,7 @@ class DQNConfig:
         check_range("dqn.n_steps", self.n_steps, 1, 100, "decisions", integer=True)
         check_range("dqn.random_shift", self.random_shift, 0, 16, "pixels", integer=True)
         check_range("dqn.target_update_interval", self.target_update_interval, 1, 10**7, integer=True)
+        check_range("dqn.target_tau", self.target_tau, 0.0, 1.0)
         check_range("dqn.guide_margin_weight", self.guide_margin_weight, 0.0, 100.0)
         check_range("dqn.guide_margin", self.guide_margin, 0.0, 100.0)
         if self.network not in NETWORKS:
@@ -366,6 +369,12 @@ HIGHWAY_CONFIGS["table3_select_40k"] = (*HIGHWAY_CONFIGS["table3_select"], "run.
 # table3_select_40k trained on to 60000 decisions: its first 40000 are table3_select_40k's to the last digit,
 # so it adds eight later picks and 20000 more decisions of learning. Measured, not kept (docs/results.md).
 HIGHWAY_CONFIGS["table3_select_60k"] = (*HIGHWAY_CONFIGS["table3_select"], "run.frames=60000")
+# table3_select_40k picking best.pt on 64 greedy episodes per evaluation in place of 16: its training is
+# table3_select_40k's to the last digit (evaluations draw nothing from training); only the pick can move.
+HIGHWAY_CONFIGS["table3_select64_40k"] = (*HIGHWAY_CONFIGS["table3_select_40k"], "run.eval_episodes=64")
+# table3_select64_40k with the target network Polyak-averaged every gradient step (tau 0.02: its time
+# constant, 1 / tau, is Table 3's 50 steps between hard syncs) in place of those hard syncs.
+HIGHWAY_CONFIGS["table3_select64_40k_polyak"] = (*HIGHWAY_CONFIGS["table3_select64_40k"], "dqn.target_tau=0.02")
 
 
 # Named ray configurations (mjdrive train rays overrides; scripts/rays_seeds.py): seed001 is seed 001's

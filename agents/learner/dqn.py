@@ -3,7 +3,7 @@
 The builders keep torchrl's names: ``QValueActor`` over a Q-network,
 ``EGreedyModule`` for exploration (or seed 001's softmax sampling), ``DQNLoss`` (delayed target; Double DQN
 picks the next action with the online network) with its value estimator's
-gamma set explicitly, a ``HardUpdate`` of the target network, and a uniform
+gamma set explicitly, a ``HardUpdate`` of the target network (or Polyak averaging, ``SoftUpdate``), and a uniform
 ``TensorDictReplayBuffer`` over ``LazyTensorStorage``, fed n-step transitions by
 :class:`NStepReturns` (torchrl's ``MultiStepTransform``) when ``n_steps`` > 1, and, for a
 task with a guide, DQfD's large-margin loss towards the guide's actions (:func:`guide_margin_loss`).
@@ -18,7 +18,7 @@ from torchrl.data import Categorical, LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.transforms import MultiStepTransform
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import EGreedyModule, QValueActor
-from torchrl.objectives import DQNLoss, HardUpdate
+from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
 from agents.learner.config import ALGORITHMS, DQNConfig
 from agents.learner.networks import build_q_network
@@ -116,7 +116,12 @@ def guide_margin_loss(actor: QValueActor, batch: TensorDictBase, margin: float) 
     return ((values + margins).max(dim=-1).values - values.gather(-1, guide).squeeze(-1)).mean()
 
 
-def make_target_updater(loss: DQNLoss, config: DQNConfig) -> HardUpdate:
+def make_target_updater(loss: DQNLoss, config: DQNConfig) -> HardUpdate | SoftUpdate:
+    """What ``step()`` after each gradient step does to ``loss``'s target network: copy the online
+    network every ``config.target_update_interval`` steps, or with ``config.target_tau`` > 0 move it
+    that fraction of the way to the online network every step (Polyak averaging, as in DDPG)."""
+    if config.target_tau > 0:
+        return SoftUpdate(loss, tau=config.target_tau)
     return HardUpdate(loss, value_network_update_interval=config.target_update_interval)
 
 
