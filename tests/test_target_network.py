@@ -8,7 +8,8 @@ import torch
 from torchrl.data import Categorical
 
 from agents.learner.config import DQNConfig
-from agents.learner.dqn import make_actor, make_loss, make_target_updater
+from agents.learner.dqn import (load_target_updater_state, make_actor, make_loss, make_target_updater,
+                                target_updater_state)
 from agents.registry import train_config
 from mjdrive.tasks.base import ObservationSpec
 
@@ -54,6 +55,19 @@ def test_hard_updates_copy_the_online_network_every_interval_and_not_between():
     assert torch.equal(flat(loss, loss.target_value_network_params), target)
     updater.step()
     assert torch.equal(flat(loss, loss.target_value_network_params), online)
+
+
+def test_a_resumed_hard_updater_copies_on_the_step_the_uninterrupted_one_would():
+    config = replace(DQNConfig(hidden=(8,)), target_update_interval=3)
+    first, first_updater, _, _ = loss_and_updater_with_moved_online_weights(config)
+    first_updater.step()
+    first_updater.step()
+    state = target_updater_state(first_updater)  # saved two steps after the last copy, as in state.pt
+    resumed, updater, online, target = loss_and_updater_with_moved_online_weights(config)
+    load_target_updater_state(updater, state)
+    updater.step()  # the third step since the copy: a copy, not the first of three more
+    assert torch.equal(flat(resumed, resumed.target_value_network_params), online)
+    assert not torch.equal(online, target)
 
 
 def test_target_tau_is_checked():

@@ -125,6 +125,17 @@ def make_target_updater(loss: DQNLoss, config: DQNConfig) -> HardUpdate | SoftUp
     return HardUpdate(loss, value_network_update_interval=config.target_update_interval)
 
 
+def target_updater_state(updater: HardUpdate | SoftUpdate) -> dict:
+    """What a resumed run needs to sync its target on the same steps: the hard updater's steps since its
+    last copy (Polyak averaging keeps no count)."""
+    return {"steps_since_copy": getattr(updater, "counter", 0)}
+
+
+def load_target_updater_state(updater: HardUpdate | SoftUpdate, state: dict) -> None:
+    if isinstance(updater, HardUpdate):
+        updater.counter = int(state["steps_since_copy"])
+
+
 def make_buffer(config: DQNConfig, device: torch.device | str = "cpu") -> TensorDictReplayBuffer:
     """Uniform replay with its storage on ``device`` (torchrl's compiled prioritised sampler does
     not load against torch 2.13)."""

@@ -41,6 +41,7 @@ from agents.learner.dqn import (
     GUIDE_ACTION_KEY,
     NStepReturns,
     guide_margin_loss,
+    load_target_updater_state,
     make_actor,
     make_buffer,
     make_exploration,
@@ -48,6 +49,7 @@ from agents.learner.dqn import (
     make_optimizer,
     make_policy,
     make_target_updater,
+    target_updater_state,
 )
 from agents.learner.loggers import CSVLog, flush_logger, make_logger
 from agents.learner.networks import joined_vector_spec
@@ -195,13 +197,16 @@ class Learner:
 
     def state_dict(self) -> dict:
         return {"loss": self.loss.state_dict(), "optimizer": self.optimizer.state_dict(),
-                "exploration": self.exploration.state_dict(), "buffer": self.buffer.state_dict()}
+                "exploration": self.exploration.state_dict(), "buffer": self.buffer.state_dict(),
+                "target_updater": target_updater_state(self.target)}
 
     def load_state_dict(self, state: dict) -> None:
         self.loss.load_state_dict(state["loss"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.exploration.load_state_dict(state["exploration"])
         self.buffer.load_state_dict(state["buffer"])
+        if "target_updater" in state:  # state files from before 2026-12-22 restart the sync count at 0
+            load_target_updater_state(self.target, state["target_updater"])
 
 
 class Evaluator:
