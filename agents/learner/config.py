@@ -375,6 +375,10 @@ HIGHWAY_CONFIGS["table3_select64_40k"] = (*HIGHWAY_CONFIGS["table3_select_40k"],
 # table3_select64_40k with the target network Polyak-averaged every gradient step (tau 0.02: its time
 # constant, 1 / tau, is Table 3's 50 steps between hard syncs) in place of those hard syncs.
 HIGHWAY_CONFIGS["table3_select64_40k_polyak"] = (*HIGHWAY_CONFIGS["table3_select64_40k"], "dqn.target_tau=0.02")
+# table3_select_40k discounting by 0.8 in place of Table 3's 0.7: at 20 vehicles most collisions are the ego
+# closing at 27 m/s on a slower car ahead in the right lane over two or three decisions (docs/results.md),
+# a cost that 0.7 weighs at 0.34-0.49 three and two decisions ahead, 0.8 at 0.51-0.64.
+HIGHWAY_CONFIGS["table3_select_40k_gamma08"] = (*HIGHWAY_CONFIGS["table3_select_40k"], "dqn.gamma=0.8")
 
 
 # Named ray configurations (mjdrive train rays overrides; scripts/rays_seeds.py): seed001 is seed 001's

@@ -303,6 +303,7 @@ def make_collector(run: Run, policy, frames: int):
 
         # total_frames: torchrl 0.15's RayCollector takes -1 ("no end") as a goal already reached.
         collector = RayCollector(envs, policy, collector_class=Collector, num_collectors=workers, sync=False,
+                                 collector_kwargs=dict(no_added_transforms),  # each remote Collector's own
                                  remote_configs={"num_cpus": 1, "num_gpus": 0},
                                  ray_init_config=ray_init_options(workers),
                                  **{**common, "total_frames": 2**62})
