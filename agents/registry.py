@@ -94,7 +94,7 @@ REGISTRY: dict[str, TaskRecord] = {record.name: record for record in (
                                     "Table 3 with braking metrics"),
     TaskRecord("highway", HighwayTrainConfig, TIME_LIMIT,
                ("runs", "mean_return", "mean_duration", "success", "collisions"), DensityEvaluation(),
-               POLICY_DIR / "highway_table3_select_40k_ddqn_seed0.pt", film_task=highway_film_task,
+               POLICY_DIR / "highway_table3_select64_40k_polyak_ddqn_seed0.pt", film_task=highway_film_task,
                film_overlay=meta_action_overlay, film_scene="highway",
                summary="seed 002's policy at each traffic density beside its Tables 4-7"),
     TaskRecord("multilane", MultilaneTrainConfig, TIME_LIMIT,

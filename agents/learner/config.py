@@ -363,8 +363,8 @@ HIGHWAY_CONFIGS: dict[str, tuple[str, ...]] = {
 # table3_select with the target network synced every 500 gradient steps (Table 3: 50): a steadier learner?
 HIGHWAY_CONFIGS["table3_select_sync500"] = (*HIGHWAY_CONFIGS["table3_select"], "dqn.target_update_interval=500")
 # table3_select trained for 40000 decisions (Table 3: 20000), evaluated as often: its first 20000 decisions are
-# table3_select's to the last digit (evaluations draw nothing from training), so it adds eight later picks;
-# target 6's configuration (docs/results.md, seed 002 at low density).
+# table3_select's to the last digit (evaluations draw nothing from training), so it adds eight later picks
+# (target 6's configuration until table3_select64_40k_polyak; docs/results.md, seed 002 at low density).
 HIGHWAY_CONFIGS["table3_select_40k"] = (*HIGHWAY_CONFIGS["table3_select"], "run.frames=40000")
 # table3_select_40k trained on to 60000 decisions: its first 40000 are table3_select_40k's to the last digit,
 # so it adds eight later picks and 20000 more decisions of learning. Measured, not kept (docs/results.md).
@@ -373,12 +373,15 @@ HIGHWAY_CONFIGS["table3_select_60k"] = (*HIGHWAY_CONFIGS["table3_select"], "run.
 # table3_select_40k's to the last digit (evaluations draw nothing from training); only the pick can move.
 HIGHWAY_CONFIGS["table3_select64_40k"] = (*HIGHWAY_CONFIGS["table3_select_40k"], "run.eval_episodes=64")
 # table3_select64_40k with the target network Polyak-averaged every gradient step (tau 0.02: its time
-# constant, 1 / tau, is Table 3's 50 steps between hard syncs) in place of those hard syncs.
+# constant, 1 / tau, is Table 3's 50 steps between hard syncs) in place of those hard syncs: target 6's
+# configuration, and the shipped highway policy's (docs/results.md).
 HIGHWAY_CONFIGS["table3_select64_40k_polyak"] = (*HIGHWAY_CONFIGS["table3_select64_40k"], "dqn.target_tau=0.02")
 # table3_select_40k discounting by 0.8 in place of Table 3's 0.7: at 20 vehicles most collisions are the ego
 # closing at 27 m/s on a slower car ahead in the right lane over two or three decisions (docs/results.md),
 # a cost that 0.7 weighs at 0.34-0.49 three and two decisions ahead, 0.8 at 0.51-0.64.
 HIGHWAY_CONFIGS["table3_select_40k_gamma08"] = (*HIGHWAY_CONFIGS["table3_select_40k"], "dqn.gamma=0.8")
+# Both levers at once, picked on 16 episodes per evaluation (a third of the time of 64 per run).
+HIGHWAY_CONFIGS["table3_select_40k_polyak_gamma08"] = (*HIGHWAY_CONFIGS["table3_select_40k_gamma08"], "dqn.target_tau=0.02")
 
 
 # Named ray configurations (mjdrive train rays overrides; scripts/rays_seeds.py): seed001 is seed 001's
