@@ -59,7 +59,7 @@ def test_hard_updates_copy_the_online_network_every_interval_and_not_between():
 
 def test_a_resumed_hard_updater_copies_on_the_step_the_uninterrupted_one_would():
     config = replace(DQNConfig(hidden=(8,)), target_update_interval=3)
-    first, first_updater, _, _ = loss_and_updater_with_moved_online_weights(config)
+    _, first_updater, _, _ = loss_and_updater_with_moved_online_weights(config)
     first_updater.step()
     first_updater.step()
     state = target_updater_state(first_updater)  # saved two steps after the last copy, as in state.pt

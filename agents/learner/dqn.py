@@ -132,6 +132,7 @@ def target_updater_state(updater: HardUpdate | SoftUpdate) -> dict:
 
 
 def load_target_updater_state(updater: HardUpdate | SoftUpdate, state: dict) -> None:
+    """Restore what :func:`target_updater_state` saved."""
     if isinstance(updater, HardUpdate):
         updater.counter = int(state["steps_since_copy"])
 
