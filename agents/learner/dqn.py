@@ -128,7 +128,7 @@ def make_target_updater(loss: DQNLoss, config: DQNConfig) -> HardUpdate | SoftUp
 def target_updater_state(updater: HardUpdate | SoftUpdate) -> dict:
     """What a resumed run needs to sync its target on the same steps: the hard updater's steps since its
     last copy (Polyak averaging keeps no count)."""
-    return {"steps_since_copy": getattr(updater, "counter", 0)}
+    return {"steps_since_copy": updater.counter if isinstance(updater, HardUpdate) else 0}
 
 
 def load_target_updater_state(updater: HardUpdate | SoftUpdate, state: dict) -> None:
