@@ -84,6 +84,9 @@ class DQNConfig:
     guide_margin_weight: float = 0.0       # weight of the large-margin loss towards the task's guide actions
                                            # (DQfD's J_E, Hester et al. 2018: 1.0; dqn.guide_margin_loss); 0: off
     guide_margin: float = 0.8              # DQfD's margin: how far the guide's action's Q must lead the others
+    guide_replay_share: float = 0.0        # share of each replayed batch drawn from the transitions whose action
+                                           # left the guide's (agents.learner.replay: DQfD's prioritised replay,
+                                           # binary); 0: uniform replay
 
     def validate(self) -> None:
         check_range("dqn.lr", self.lr, 1e-7, 1.0)
@@ -101,6 +104,7 @@ class DQNConfig:
         check_range("dqn.target_tau", self.target_tau, 0.0, 1.0)
         check_range("dqn.guide_margin_weight", self.guide_margin_weight, 0.0, 100.0)
         check_range("dqn.guide_margin", self.guide_margin, 0.0, 100.0)
+        check_range("dqn.guide_replay_share", self.guide_replay_share, 0.0, 0.95)
         if self.network not in NETWORKS:
             raise ValueError(f"dqn.network must be one of {NETWORKS}, got {self.network!r}")
         if self.precision not in PRECISIONS:
@@ -376,6 +380,8 @@ HIGHWAY_CONFIGS["table3_select64_40k"] = (*HIGHWAY_CONFIGS["table3_select_40k"],
 # constant, 1 / tau, is Table 3's 50 steps between hard syncs) in place of those hard syncs: target 6's
 # configuration, and the shipped highway policy's (docs/results.md).
 HIGHWAY_CONFIGS["table3_select64_40k_polyak"] = (*HIGHWAY_CONFIGS["table3_select64_40k"], "dqn.target_tau=0.02")
+# _polyak01: tau 0.01 (a time constant of 100 steps), a slower-moving target than _polyak's 0.02.
+HIGHWAY_CONFIGS["table3_select64_40k_polyak01"] = (*HIGHWAY_CONFIGS["table3_select64_40k"], "dqn.target_tau=0.01")
 # table3_select_40k discounting by 0.8 in place of Table 3's 0.7: at 20 vehicles most collisions are the ego
 # closing at 27 m/s on a slower car ahead in the right lane over two or three decisions (docs/results.md),
 # a cost that 0.7 weighs at 0.34-0.49 three and two decisions ahead, 0.8 at 0.51-0.64.
@@ -433,6 +439,10 @@ RAY_CONFIGS["scan61_gap05_h256_margin10_x2"] = (*RAY_CONFIGS["scan61_gap05_h256_
 RAY_CONFIGS["scan61_mem6_plan_margin"] = (*RAY_CONFIGS["scan61_route_lead"], "task.scan_memory=6", "task.guide=plan",
                                           "task.guide_reward=0.5", "dqn.hidden=256,256", "dqn.guide_margin_weight=1.0")
 RAY_CONFIGS["scan61_mem6_plan_margin10"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "dqn.guide_margin_weight=10.0")
+# _focus draws a quarter of each replayed batch from the transitions where the acting policy left the planner's
+# action (agents.learner.replay): the learner's own mistakes, about one decision in ten, replayed about
+# three times as often; a tenfold margin weight over all transitions (_margin10) did not help.
+RAY_CONFIGS["scan61_mem6_plan_margin_focus"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "dqn.guide_replay_share=0.25")
 # _plan3 looks three decisions ahead (27 sequences) in place of four (81): a cheaper guide, for the time budget.
 RAY_CONFIGS["scan61_mem6_plan3_margin"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "task.plan_horizon=3")
 # _shield trains behind the ray shield (agents.rules.ray_shield: the policy's best-valued action among those

@@ -7,7 +7,8 @@ log, evaluate, save. The parts:
 
 * :func:`start_or_resume`: the run's config, new or read back from its training state;
 * :class:`Learner`: torchrl's actor, exploration, loss, target updater, optimiser and
-  replay buffer (built in :mod:`agents.learner.dqn`), and their state, on ``run.device``;
+  replay buffer (built in :mod:`agents.learner.dqn`, or :mod:`agents.learner.replay`'s), and their state,
+  on ``run.device``;
 * :func:`make_collector`: torchrl's collector: in this process, in ``run.workers``
   processes (``MultiAsyncCollector``) or on Ray (``RayCollector``); the worlds stay on the CPU;
 * :class:`Evaluator`: greedy evaluations on fixed episodes, keeping the best policy;
@@ -54,6 +55,7 @@ from agents.learner.dqn import (
 from agents.learner.loggers import CSVLog, flush_logger, make_logger
 from agents.learner.networks import joined_vector_spec
 from agents.learner.policies import start_from_policy
+from agents.learner.replay import GuideFocusedReplay
 from agents.registry import record, train_config
 from agents.rules.avoidance import AvoidanceLayer
 from agents.rules.ray_shield import SHIELDED_KEY, RayShield
@@ -123,6 +125,9 @@ class Learner:
         if dqn.guide_margin_weight > 0 and GUIDE_ACTION_KEY not in task_class.info_keys:
             raise ValueError(f"dqn.guide_margin_weight must be 0 for {run.task}: the margin loss learns towards the "
                              f"task's guide actions (info '{GUIDE_ACTION_KEY}'), which {run.task}'s steps do not give")
+        if dqn.guide_replay_share > 0 and GUIDE_ACTION_KEY not in task_class.info_keys:
+            raise ValueError(f"dqn.guide_replay_share must be 0 for {run.task}: it replays the departures from the "
+                             f"task's guide actions (info '{GUIDE_ACTION_KEY}'), which {run.task}'s steps do not give")
         self.keys = task_class.input_keys(run.config.task)
         self.specs = [task_class.policy_specs(run.config.task)[k] for k in self.keys]
         action_spec = action_spec.to(self.device)
@@ -143,7 +148,10 @@ class Learner:
         self.loss = make_loss(self.actor, action_spec, dqn, run.algo).to(self.device)
         self.target = make_target_updater(self.loss, dqn)
         self.optimizer = make_optimizer(self.loss, dqn)
-        self.buffer = make_buffer(dqn, self.device)
+        self.buffer = (GuideFocusedReplay(dqn.buffer_size, dqn.batch_size, dqn.guide_replay_share, GUIDE_ACTION_KEY,
+                                          self.device)
+                       if dqn.guide_replay_share > 0 else make_buffer(dqn, self.device))
+        self.keep_guide = dqn.guide_margin_weight > 0 or dqn.guide_replay_share > 0
         self.n_step = NStepReturns(dqn.n_steps, dqn.gamma) if dqn.n_steps > 1 else None
         self.num_actions = int(action_spec.n)
         self.dqn = dqn
@@ -151,8 +159,9 @@ class Learner:
     def store(self, batch) -> None:
         """A collected batch (worlds x time) into the replay buffer, as n-step transitions with
         ``dqn.n_steps`` > 1; what only logging reads is left out, but for the guide's action (the
-        margin loss's label, from the step's info: the guide's action at the transition's first state)."""
-        guide = batch.get(("next", "info", GUIDE_ACTION_KEY)) if self.dqn.guide_margin_weight > 0 else None
+        margin loss's label and the focused replay's, from the step's info: the guide's action at the
+        transition's first state)."""
+        guide = batch.get(("next", "info", GUIDE_ACTION_KEY)) if self.keep_guide else None
         batch = batch.exclude("info", ("next", "info"), "episode_reward", ("next", "episode_reward"),
                               "avoidance_intervened", SHIELDED_KEY)
         if guide is not None:
