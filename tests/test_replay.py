@@ -17,6 +17,7 @@ def transitions(actions, guides):
 
 
 def test_the_departures_from_the_guide_fill_their_share_of_every_batch():
+    torch.manual_seed(0)
     replay = GuideFocusedReplay(size=1000, batch_size=8, share=0.5, guide_key=GUIDE_ACTION_KEY)
     # 100 transitions, the guide's action left at every tenth (indices 0, 10, ..., 90)
     actions = [1 if i % 10 == 0 else 0 for i in range(100)]
@@ -31,6 +32,7 @@ def test_the_departures_from_the_guide_fill_their_share_of_every_batch():
 
 
 def test_until_the_departures_fill_a_share_batches_are_drawn_from_all_transitions():
+    torch.manual_seed(0)
     replay = GuideFocusedReplay(size=1000, batch_size=8, share=0.5, guide_key=GUIDE_ACTION_KEY)
     replay.extend(transitions([1, 0, 0, 0, 0, 0, 0, 0, 0, 0], [0] * 10))  # one departure, a share is four
     indices = torch.cat([replay.sample()["id"] for _ in range(50)])

@@ -25,6 +25,7 @@ class GuideFocusedReplay:
     """Uniform replay of every transition, with ``round(share * batch_size)`` of each batch drawn
     from the transitions where ``action`` differs from ``guide_key`` (both action indices, shape
     (N,) or (N, 1)). Until that buffer holds a batch's share, batches are drawn from all transitions.
+    Both buffers hold up to ``size`` transitions, so the replay may take up to twice uniform replay's memory.
     ``extend``, ``sample``, ``len``, ``state_dict`` and ``load_state_dict`` as a torchrl buffer."""
 
     def __init__(self, size: int, batch_size: int, share: float, guide_key: str, device: torch.device | str = "cpu"):
