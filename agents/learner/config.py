@@ -380,7 +380,8 @@ HIGHWAY_CONFIGS["table3_select64_40k"] = (*HIGHWAY_CONFIGS["table3_select_40k"],
 # constant, 1 / tau, is Table 3's 50 steps between hard syncs) in place of those hard syncs: target 6's
 # configuration, and the shipped highway policy's (docs/results.md).
 HIGHWAY_CONFIGS["table3_select64_40k_polyak"] = (*HIGHWAY_CONFIGS["table3_select64_40k"], "dqn.target_tau=0.02")
-# _polyak01: tau 0.01 (a time constant of 100 steps), a slower-moving target than _polyak's 0.02.
+# _polyak01: tau 0.01 (a time constant of 100 steps), a slower-moving target than _polyak's 0.02. Measured on
+# validation, not kept (docs/results.md).
 HIGHWAY_CONFIGS["table3_select64_40k_polyak01"] = (*HIGHWAY_CONFIGS["table3_select64_40k"], "dqn.target_tau=0.01")
 # table3_select_40k discounting by 0.8 in place of Table 3's 0.7: at 20 vehicles most collisions are the ego
 # closing at 27 m/s on a slower car ahead in the right lane over two or three decisions (docs/results.md),
@@ -440,8 +441,8 @@ RAY_CONFIGS["scan61_mem6_plan_margin"] = (*RAY_CONFIGS["scan61_route_lead"], "ta
                                           "task.guide_reward=0.5", "dqn.hidden=256,256", "dqn.guide_margin_weight=1.0")
 RAY_CONFIGS["scan61_mem6_plan_margin10"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "dqn.guide_margin_weight=10.0")
 # _focus draws a quarter of each replayed batch from the transitions where the acting policy left the planner's
-# action (agents.learner.replay): the learner's own mistakes, about one decision in ten, replayed about
-# three times as often; a tenfold margin weight over all transitions (_margin10) did not help.
+# action (agents.learner.replay): the learner's own mistakes (14-16 % of a run's transitions), replayed about
+# 1.7 times as often. Measured on validation, not kept (docs/results.md).
 RAY_CONFIGS["scan61_mem6_plan_margin_focus"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "dqn.guide_replay_share=0.25")
 # _plan3 looks three decisions ahead (27 sequences) in place of four (81): a cheaper guide, for the time budget.
 RAY_CONFIGS["scan61_mem6_plan3_margin"] = (*RAY_CONFIGS["scan61_mem6_plan_margin"], "task.plan_horizon=3")
