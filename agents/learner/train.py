@@ -122,12 +122,12 @@ class Learner:
         dqn = run.config.dqn
         self.device = torch.device(run.config.run.device)
         task_class = TASKS[run.task][0]
-        if dqn.guide_margin_weight > 0 and GUIDE_ACTION_KEY not in task_class.info_keys:
-            raise ValueError(f"dqn.guide_margin_weight must be 0 for {run.task}: the margin loss learns towards the "
-                             f"task's guide actions (info '{GUIDE_ACTION_KEY}'), which {run.task}'s steps do not give")
-        if dqn.guide_replay_share > 0 and GUIDE_ACTION_KEY not in task_class.info_keys:
-            raise ValueError(f"dqn.guide_replay_share must be 0 for {run.task}: it replays the departures from the "
-                             f"task's guide actions (info '{GUIDE_ACTION_KEY}'), which {run.task}'s steps do not give")
+        guide_options = [name for name, value in (("dqn.guide_margin_weight", dqn.guide_margin_weight),
+                                                  ("dqn.guide_replay_share", dqn.guide_replay_share)) if value > 0]
+        if guide_options and GUIDE_ACTION_KEY not in task_class.info_keys:
+            raise ValueError(f"{guide_options[0]} must be 0 for {run.task}: it learns from the task's guide actions "
+                             f"(info '{GUIDE_ACTION_KEY}'), which {run.task}'s steps do not give")
+        self.keep_guide = bool(guide_options)  # store() keeps the guide's action with each transition
         self.keys = task_class.input_keys(run.config.task)
         self.specs = [task_class.policy_specs(run.config.task)[k] for k in self.keys]
         action_spec = action_spec.to(self.device)
@@ -151,7 +151,6 @@ class Learner:
         self.buffer = (GuideFocusedReplay(dqn.buffer_size, dqn.batch_size, dqn.guide_replay_share, GUIDE_ACTION_KEY,
                                           self.device)
                        if dqn.guide_replay_share > 0 else make_buffer(dqn, self.device))
-        self.keep_guide = dqn.guide_margin_weight > 0 or dqn.guide_replay_share > 0
         self.n_step = NStepReturns(dqn.n_steps, dqn.gamma) if dqn.n_steps > 1 else None
         self.num_actions = int(action_spec.n)
         self.dqn = dqn
